@@ -1,0 +1,3 @@
+"""ilcframe: repeated-trial learning experiments on robotic fingers."""
+
+__version__ = "0.1.0"

@@ -1,0 +1,62 @@
+"""The project's exceptions.
+
+Every message says what was wrong, where (which key, file, body, vertex, finger, joint), and what to do about it.
+All derive from :class:`IlcError` so the CLI can print them without a traceback.
+"""
+
+from __future__ import annotations
+
+
+class IlcError(Exception):
+    """Base class of every error ilcframe raises on purpose."""
+
+
+class ConfigError(IlcError, ValueError):
+    """A configuration value is invalid; the message names the key and what is allowed."""
+
+    def __init__(self, key: str, problem: str, allowed: str | None = None):
+        self.key = key
+        msg = f"config key '{key}': {problem}"
+        if allowed:
+            msg += f" (allowed: {allowed})"
+        super().__init__(msg)
+
+
+class GeometryError(IlcError, ValueError):
+    """A polygon or a rig layout is invalid (non-convex, clockwise, degenerate, overlapping)."""
+
+
+class SingularContactError(IlcError, ArithmeticError):
+    """A contact configuration makes a kinematic solve singular (the condition number is reported)."""
+
+
+class InfeasiblePlanError(IlcError):
+    """The planner found no plan within its budget; the message says what was explored and what blocked it."""
+
+
+class PlanMismatchError(IlcError):
+    """A plan file was made for another rig/object configuration than the one it is loaded for."""
+
+
+class MarkerLostError(IlcError):
+    """One or more object markers could not be detected in a camera frame."""
+
+
+class JointLimitError(IlcError, ValueError):
+    """A reference leaves the joint limits; the message names the finger, the joint and the time."""
+
+
+class DivergenceError(IlcError):
+    """A campaign diverged (NaN/inf, or error above the configured factor of trial 1's)."""
+
+
+class ResumeMismatchError(IlcError):
+    """A resume was asked with overrides that would make the stored memory meaningless."""
+
+
+class RunDirError(IlcError):
+    """A run directory is missing, not a run, or unreadable."""
+
+
+class CorruptTrialError(IlcError):
+    """A trial log file is truncated or corrupt; the message names the file."""
