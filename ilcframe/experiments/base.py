@@ -116,6 +116,7 @@ def typed_section(cfg: DictConfig | Mapping[str, Any] | None, schema: type[T], k
     """
     try:
         base = OmegaConf.structured(schema)
+        _writable(base)  # frozen dataclasses make read-only nodes; to_object makes the result frozen again
         merged = OmegaConf.merge(base, cfg if cfg is not None else {})
         return OmegaConf.to_object(merged)  # type: ignore[return-value]
     except ConfigError as e:
@@ -126,6 +127,15 @@ def typed_section(cfg: DictConfig | Mapping[str, Any] | None, schema: type[T], k
         msg = getattr(e, "msg", None) or str(e).splitlines()[0]
         where = f"{key}.{full}" if full else key
         raise ConfigError(where, msg.splitlines()[0]) from None
+
+
+def _writable(node: Any) -> None:
+    node._set_flag("readonly", None)
+    if isinstance(node, DictConfig):
+        for k in node.keys():
+            child = node._get_node(k)
+            if child is not None:
+                _writable(child)
 
 
 def check(cond: bool, key: str, problem: str, allowed: str | None = None) -> None:

@@ -1,0 +1,51 @@
+"""The ``campaign`` config section: how many trials, the seed, and the stop rules.
+
+Keys (all validated; a bad one raises ConfigError naming ``campaign.<key>``):
+
+- ``n_trials``          trials to run (>= 1). May be raised on resume.
+- ``seed``              the campaign seed; trial k draws from ``SeedSequence(seed, spawn_key=(k,))``.
+- ``tol``               stop early once the primary metric is <= tol (same unit as the metric); null = never.
+- ``divergence_factor`` the run diverges when the primary metric exceeds this factor times trial 1's (or is NaN/inf).
+- ``fault_policy``      what a failed trial (object dropped, ...) does: ``continue`` from the last good memory,
+                        or ``stop`` the campaign.
+- ``progress``          show a progress bar on stderr.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from ilcframe.experiments.base import check
+
+FAULT_POLICIES = ("continue", "stop")
+
+
+@dataclass(frozen=True)
+class CampaignConfig:
+    n_trials: int = 12
+    seed: int = 0
+    tol: float | None = None
+    divergence_factor: float = 10.0
+    fault_policy: str = "continue"
+    progress: bool = True
+
+    def __post_init__(self) -> None:
+        check(self.n_trials >= 1, "n_trials", f"must be a positive integer, got {self.n_trials}", ">= 1")
+        check(self.seed >= 0, "seed", f"must be a non-negative integer, got {self.seed}", ">= 0")
+        check(self.tol is None or self.tol >= 0, "tol", f"must be >= 0 or null, got {self.tol}")
+        check(
+            self.divergence_factor > 1,
+            "divergence_factor",
+            f"must be > 1 (a multiple of trial 1's error), got {self.divergence_factor}",
+        )
+        check(
+            self.fault_policy in FAULT_POLICIES,
+            "fault_policy",
+            f"unknown policy {self.fault_policy!r}",
+            ", ".join(FAULT_POLICIES),
+        )
+
+
+#: keys that may change on resume without making the stored memory meaningless
+RESUMABLE_KEYS = ("campaign.n_trials", "campaign.tol", "campaign.divergence_factor", "campaign.progress",
+                  "campaign.fault_policy")

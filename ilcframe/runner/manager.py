@@ -1,0 +1,226 @@
+"""The trial manager: runs trials 1..N of one experiment, persisting everything a resume needs.
+
+Per trial k (the order is what makes a SIGKILL at any moment recoverable):
+
+    1. record_k = experiment.run_trial(memory_{k-1}, k, rng_k)          rng_k from (campaign.seed, k) only
+    2. logs/trial_k.mcap               written as .partial, fsynced, renamed
+    3. memory_k = learner.update(memory_{k-1}, record_k, k)             (failed trial: memory_k = memory_{k-1})
+    4. memory/<k>/                     written to a temp dir, fsynced, renamed
+    5. ledger.jsonl += line k          fsynced  <- the commit point of trial k
+    6. memory/last = k; summary.json, convergence.png, run.json refreshed
+
+A resume trusts the ledger: the newest complete line is the last committed trial; anything newer (a torn line, a
+memory dir or log of a trial whose line never landed, a *.partial) is discarded and that trial is rerun. Because the
+learner is a pure function of (memory, record) and a trial's randomness depends only on (seed, k), the rerun gives
+the same numbers, and a killed-and-resumed campaign ends bit-identical to an uninterrupted one.
+
+Stop rules: n_trials reached (status ``done``); primary metric <= campaign.tol (``converged``); a failed trial under
+fault_policy=stop (``stopped``); divergence — a non-finite metric or memory, or the primary metric above
+divergence_factor times the first good trial's (``diverged``: the diverging trial is *not* committed, the last good
+memory stays ``memory/last``, and :class:`~ilcframe.errors.DivergenceError` is raised for the CLI).
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from ilcframe.config.campaign import CampaignConfig
+from ilcframe.errors import DivergenceError, RunDirError
+from ilcframe.experiments.base import Experiment, Memory, build_experiment, typed_section
+from ilcframe.runner import ledger as ledger_mod
+from ilcframe.runner import outputs, rundir
+from ilcframe.runner.memory import MemoryStore, step_name
+from ilcframe.runner.seeding import trial_rng
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class CampaignResult:
+    run_dir: Path
+    status: str  # done | converged | stopped | diverged
+    n_completed: int
+    message: str
+
+
+class TrialManager:
+    """Owns one run directory. Use :meth:`start` for a new run and :meth:`open` (via ``resume``) to continue one."""
+
+    def __init__(self, run_dir: Path, container: dict[str, Any], experiment: Experiment):
+        self.run_dir = Path(run_dir)
+        self.container = container
+        self.cfg: DictConfig = OmegaConf.create(container)
+        self.campaign: CampaignConfig = typed_section(self.cfg.get("campaign"), CampaignConfig, "campaign")
+        self.experiment = experiment
+        self.memory = MemoryStore(self.run_dir)
+        self.ledger_path = self.run_dir / "ledger.jsonl"
+        self.logs = self.run_dir / "logs"
+
+    # ---------------------------------------------------------------- creation
+    @classmethod
+    def start(cls, run_dir: str | Path, cfg: DictConfig | dict[str, Any]) -> TrialManager:
+        """Validate the config and build the experiment first; only then write anything into ``run_dir``."""
+        run_dir = Path(run_dir)
+        container = rundir.resolved_container(cfg if isinstance(cfg, DictConfig) else OmegaConf.create(cfg))
+        typed_section(container.get("campaign"), CampaignConfig, "campaign")
+        experiment = build_experiment(OmegaConf.create(container))
+        if (run_dir / rundir.RUN_JSON).exists():
+            raise RunDirError(
+                f"{run_dir} already holds a run; continue it with `python -m ilcframe resume={run_dir}` "
+                "or choose another hydra.run.dir"
+            )
+        run_dir.mkdir(parents=True, exist_ok=True)
+        self = cls(run_dir, container, experiment)
+        self.logs.mkdir(exist_ok=True)
+        rundir.save_config(run_dir, container)
+        self.memory.save(0, experiment.learner.initial())
+        self.memory.set_last(0)
+        info = rundir.new_run_info(experiment.name, self.campaign.seed, rundir.config_hash(container))
+        info["n_trials"] = self.campaign.n_trials
+        rundir.write_run_json(run_dir, info)
+        return self
+
+    @classmethod
+    def open(cls, run_dir: str | Path, container: dict[str, Any]) -> TrialManager:
+        """Open an existing run with an (already checked) config; repairs what a crash left behind."""
+        run_dir = Path(run_dir)
+        experiment = build_experiment(OmegaConf.create(container))
+        self = cls(run_dir, container, experiment)
+        state = ledger_mod.read_ledger(self.ledger_path)
+        ledger_mod.repair_ledger(self.ledger_path, state)
+        k_done = state.entries[-1]["k"] if state.entries else 0
+        for p in self.memory.discard_after(k_done):
+            log.info("discarded %s (written by a trial that did not commit)", p)
+        for p in list(self.logs.glob("*.partial")) + [
+            p for p in self.logs.glob("trial_*.mcap") if int(p.stem.split("_")[1]) > k_done
+        ]:
+            p.unlink()
+            log.info("discarded %s (trial %d was not committed)", p.name, k_done + 1)
+        if self.memory.last() != k_done:
+            self.memory.set_last(k_done)
+        rundir.save_config(run_dir, container)
+        info = rundir.read_run_json(run_dir)
+        info.update(status="running", n_trials=self.campaign.n_trials)
+        info.pop("diverged", None)
+        rundir.write_run_json(run_dir, info)
+        return self
+
+    # ---------------------------------------------------------------- the loop
+    def run(self) -> CampaignResult:
+        entries = ledger_mod.read_ledger(self.ledger_path).entries
+        k_done = entries[-1]["k"] if entries else 0
+        memory = self.memory.load(k_done)
+        exp, camp = self.experiment, self.campaign
+        primary = exp.primary_metric
+        ref = next((e["metrics"][primary] for e in entries if e["status"] == "ok"), None)
+        status, message = "done", ""
+        if k_done >= camp.n_trials:
+            message = f"all {camp.n_trials} trials already completed"
+        bar = _progress(camp, exp.name, k_done)
+        try:
+            for k in range(k_done + 1, camp.n_trials + 1):
+                t0 = time.perf_counter()
+                record = exp.run_trial(memory, k, trial_rng(camp.seed, k))
+                log_rel = f"logs/trial_{step_name(k)}.mcap"
+                digest = self._write_log(record, k, log_rel)
+                value = record.metrics.get(primary, math.nan)
+                if record.status == "ok":
+                    bad = _divergence(record.metrics, value, ref, camp.divergence_factor)
+                    new_memory = exp.learner.update(memory, record, k) if not bad else memory
+                    if not bad and not all(np.all(np.isfinite(v)) for v in new_memory.values()):
+                        bad = "the learner produced a non-finite feedforward"
+                    if bad:
+                        return self._diverged(k, record, bad, entries)
+                else:
+                    new_memory = memory
+                self.memory.save(k, new_memory)
+                entry = {
+                    "k": k, "status": record.status, "metrics": record.metrics, "log": log_rel,
+                    "log_sha256": digest, "memory": f"memory/{step_name(k)}",
+                    "wall_s": round(time.perf_counter() - t0, 4), "fault": record.info.get("fault"),
+                }
+                ledger_mod.append_entry(self.ledger_path, entry)
+                self.memory.set_last(k)
+                entries.append(entry)
+                memory = new_memory
+                if record.status == "ok" and ref is None:
+                    ref = value
+                self._refresh(entries, "running")
+                _tick(bar, primary, value, record.status)
+                if record.status != "ok":
+                    log.warning("trial %d failed: %s", k, record.info.get("fault", "no reason given"))
+                    if camp.fault_policy == "stop":
+                        status = "stopped"
+                        message = f"trial {k} failed ({record.info.get('fault')}); fault_policy=stop"
+                        break
+                    continue
+                if camp.tol is not None and value <= camp.tol:
+                    status, message = "converged", f"{primary} = {value:.4g} <= tol {camp.tol} at trial {k}"
+                    break
+        finally:
+            if bar is not None:
+                bar.close()
+        if not message:
+            message = f"completed {len(entries)} trials"
+        self._refresh(entries, status)
+        self._set_status(status)
+        return CampaignResult(self.run_dir, status, len(entries), message)
+
+    # ---------------------------------------------------------------- helpers
+    def _write_log(self, record, k: int, rel: str) -> str:
+        from ilcframe.recording import write_trial
+
+        meta = {"experiment": self.experiment.name, "run_dir": str(self.run_dir), "seed": self.campaign.seed}
+        return write_trial(self.run_dir / rel, record, k, meta)
+
+    def _refresh(self, entries: list[dict[str, Any]], status: str) -> None:
+        exp = self.experiment
+        outputs.write_summary(self.run_dir, exp.name, status, exp.metrics, entries)
+        if status != "running" or len(entries) % 5 == 1:  # the figure is the slow part; not after every trial
+            outputs.write_convergence_png(self.run_dir, exp.name, exp.metrics, exp.primary_metric, entries)
+
+    def _set_status(self, status: str, **extra: Any) -> None:
+        info = rundir.read_run_json(self.run_dir)
+        info.update(status=status, n_completed=self._n_committed(), **extra)
+        rundir.write_run_json(self.run_dir, info)
+
+    def _n_committed(self) -> int:
+        return len(ledger_mod.read_ledger(self.ledger_path).entries)
+
+    def _diverged(self, k: int, record, why: str, entries: list[dict[str, Any]]) -> CampaignResult:
+        msg = (f"trial {k} diverged: {why}. The run is marked diverged; memory/last still holds the memory after "
+               f"trial {k - 1}. Lower the learning gains, or raise campaign.divergence_factor and resume.")
+        self._refresh(entries, "diverged")
+        self._set_status("diverged", diverged={"k": k, "reason": why, "metrics": record.metrics})
+        raise DivergenceError(msg)
+
+
+def _divergence(metrics: dict[str, float], value: float, ref: float | None, factor: float) -> str | None:
+    bad = [n for n, v in metrics.items() if not math.isfinite(v)]
+    if bad:
+        return f"non-finite metric(s) {', '.join(bad)}"
+    if ref is not None and ref > 0 and value > factor * ref:
+        return f"error {value:.4g} exceeds divergence_factor {factor} x first trial's {ref:.4g}"
+    return None
+
+
+def _progress(camp: CampaignConfig, name: str, k_done: int):
+    if not camp.progress:
+        return None
+    from tqdm import tqdm
+
+    return tqdm(total=camp.n_trials, initial=k_done, desc=name, unit="trial", dynamic_ncols=True)
+
+
+def _tick(bar, primary: str, value: float, status: str) -> None:
+    if bar is not None:
+        bar.set_postfix_str(f"{primary}={value:.4g}" + ("" if status == "ok" else f" ({status})"))
+        bar.update(1)

@@ -1,0 +1,95 @@
+"""The persistent feedforward memory of a campaign.
+
+Layout under ``<run_dir>/memory/``::
+
+    000000/            the learner's initial memory (before trial 1)
+    000017/            the memory after trial 17: memory.npz (the arrays) + meta.json (k, keys, sha256 of the npz)
+    last               text file holding the newest complete step ("000017")
+
+A step directory is written as ``.tmp-000017-<pid>/``, every file fsynced, then renamed into place, so a step
+directory that exists is complete. ``last`` is replaced atomically after the ledger line of that trial is written;
+the ledger is the commit record (see :mod:`ilcframe.runner.manager`), ``last`` a convenience for people and tools.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import shutil
+from pathlib import Path
+
+import numpy as np
+
+from ilcframe.errors import RunDirError
+from ilcframe.runner.atomic import fsync_dir, write_bytes_atomic
+
+Memory = dict[str, np.ndarray]
+
+
+def step_name(k: int) -> str:
+    return f"{k:06d}"
+
+
+class MemoryStore:
+    def __init__(self, run_dir: str | os.PathLike):
+        self.root = Path(run_dir) / "memory"
+
+    def path(self, k: int) -> Path:
+        return self.root / step_name(k)
+
+    def save(self, k: int, memory: Memory) -> Path:
+        """Write the memory after trial ``k`` atomically; returns its directory."""
+        self.root.mkdir(parents=True, exist_ok=True)
+        final = self.path(k)
+        tmp = self.root / f".tmp-{step_name(k)}-{os.getpid()}"
+        if tmp.exists():
+            shutil.rmtree(tmp)
+        tmp.mkdir()
+        arrays = {name: np.asarray(v) for name, v in memory.items()}
+        with open(tmp / "memory.npz", "wb") as f:
+            np.savez(f, **arrays)
+            f.flush()
+            os.fsync(f.fileno())
+        digest = hashlib.sha256((tmp / "memory.npz").read_bytes()).hexdigest()
+        meta = {"k": k, "keys": sorted(arrays), "sha256": digest,
+                "shapes": {n: list(a.shape) for n, a in arrays.items()}}
+        write_bytes_atomic(tmp / "meta.json", (json.dumps(meta, indent=2) + "\n").encode())
+        fsync_dir(tmp)
+        if final.exists():  # left by a crash after the rename but before the ledger line: same content, replace
+            shutil.rmtree(final)
+        os.replace(tmp, final)
+        fsync_dir(self.root)
+        return final
+
+    def load(self, k: int) -> Memory:
+        d = self.path(k)
+        try:
+            meta = json.loads((d / "meta.json").read_text())
+            blob = (d / "memory.npz").read_bytes()
+        except (OSError, ValueError) as e:
+            raise RunDirError(f"memory step {d} is missing or unreadable ({e}); the run dir is damaged") from None
+        if hashlib.sha256(blob).hexdigest() != meta["sha256"]:
+            raise RunDirError(f"memory step {d}: memory.npz does not match its recorded sha256; refusing to use it")
+        with np.load(d / "memory.npz", allow_pickle=False) as z:
+            return {name: z[name].copy() for name in z.files}
+
+    def set_last(self, k: int) -> None:
+        write_bytes_atomic(self.root / "last", (step_name(k) + "\n").encode())
+
+    def last(self) -> int | None:
+        try:
+            return int((self.root / "last").read_text().strip())
+        except (OSError, ValueError):
+            return None
+
+    def discard_after(self, k: int) -> list[Path]:
+        """Remove step directories newer than ``k`` and any temporaries (left by a killed trial)."""
+        removed = []
+        if not self.root.exists():
+            return removed
+        for p in self.root.iterdir():
+            if p.name.startswith(".tmp-") or (p.is_dir() and p.name.isdigit() and int(p.name) > k):
+                shutil.rmtree(p, ignore_errors=True)
+                removed.append(p)
+        return removed

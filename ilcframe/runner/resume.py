@@ -1,0 +1,56 @@
+"""Resume checks: reload a run's saved config, apply the overrides given with ``resume=``, refuse harmful ones.
+
+Overrides that keep the memory meaningful (``campaign.n_trials``, ``campaign.tol``, the other stop rules; see
+``ilcframe.config.campaign.RESUMABLE_KEYS``) are accepted. Any other change — a different plant, learner, gain,
+seed — would continue learning from a memory built for another experiment, so it is refused with a message that
+names every changed key.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from omegaconf import OmegaConf
+
+from ilcframe.config.campaign import RESUMABLE_KEYS
+from ilcframe.errors import ResumeMismatchError, RunDirError
+from ilcframe.runner import rundir
+
+
+def parse_overrides(overrides: list[str]) -> list[str]:
+    out = []
+    for o in overrides:
+        if o.startswith(("+", "~")) or "=" not in o:
+            raise ResumeMismatchError(
+                f"resume accepts plain key=value overrides only, got {o!r} (allowed keys: {', '.join(RESUMABLE_KEYS)})"
+            )
+        out.append(o)
+    return out
+
+
+def resume_config(run_dir: str | Path, overrides: list[str]) -> dict[str, Any]:
+    run_dir = Path(run_dir)
+    if not run_dir.is_dir():
+        raise RunDirError(f"resume: {run_dir} is not a directory")
+    if not (run_dir / rundir.RUN_JSON).exists() or not (run_dir / rundir.RUN_CONFIG).exists():
+        raise RunDirError(f"resume: {run_dir} is not an ilcframe run (no {rundir.RUN_JSON} / {rundir.RUN_CONFIG})")
+    saved = rundir.load_config(run_dir)
+    info = rundir.read_run_json(run_dir)
+    if rundir.config_hash(saved) != info.get("config_hash"):
+        raise RunDirError(
+            f"resume: {run_dir / rundir.RUN_CONFIG} no longer matches the config hash in run.json; it was edited "
+            "by hand. Restore it, or start a new run."
+        )
+    merged = OmegaConf.merge(OmegaConf.create(saved), OmegaConf.from_dotlist(parse_overrides(overrides)))
+    new = OmegaConf.to_container(merged, resolve=True)
+    old_id, new_id = rundir.experiment_identity(saved), rundir.experiment_identity(new)
+    changed = sorted(k for k in set(old_id) | set(new_id) if old_id.get(k, "<absent>") != new_id.get(k, "<absent>"))
+    if changed:
+        lines = [f"  {k}: {old_id.get(k, '<absent>')!r} -> {new_id.get(k, '<absent>')!r}" for k in changed]
+        raise ResumeMismatchError(
+            "resume refused: these overrides would change the experiment the stored memory was learned on:\n"
+            + "\n".join(lines)
+            + f"\nOn resume only these keys may change: {', '.join(RESUMABLE_KEYS)}. Start a new run for the rest."
+        )
+    return new
