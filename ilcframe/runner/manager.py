@@ -178,7 +178,8 @@ class TrialManager:
     def _write_log(self, record, k: int, rel: str) -> str:
         from ilcframe.recording import write_trial
 
-        meta = {"experiment": self.experiment.name, "run_dir": str(self.run_dir), "seed": self.campaign.seed}
+        meta = {"experiment": self.experiment.name, "seed": self.campaign.seed,
+                "config_hash": rundir.config_hash(self.container)}
         return write_trial(self.run_dir / rel, record, k, meta)
 
     def _refresh(self, entries: list[dict[str, Any]], status: str) -> None:
