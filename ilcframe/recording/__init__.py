@@ -12,7 +12,8 @@ _EXPORTS = {
     "write_trial": "ilcframe.recording.writer",
     "read_trial": "ilcframe.recording.reader",
     "load_run": "ilcframe.recording.run",
-    "load_sweep": "ilcframe.recording.run",
+    "load_sweep": "ilcframe.recording.sweep",
+    "Sweep": "ilcframe.recording.sweep",
     "Run": "ilcframe.recording.run",
 }
 

@@ -20,7 +20,6 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
 import pymunk
 
 from ilcframe.experiments.base import check
@@ -64,7 +63,7 @@ class FingerRigConfig:
 
     @property
     def substeps(self) -> int:
-        return int(round(self.control_dt / self.physics_dt))
+        return round(self.control_dt / self.physics_dt)
 
     @property
     def g_plane(self) -> float:

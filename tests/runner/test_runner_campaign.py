@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import itertools
 import json
 
 import numpy as np
@@ -34,7 +35,7 @@ def test_campaign_writes_the_run_layout_and_learns(tmp_path):
     errs = [t["rms_joint_error_rad"] for t in summary["trials"]]
     assert [t["k"] for t in summary["trials"]] == list(range(1, 7))
     # PD-type ILC on this plant: the error falls monotonically and by > 5x within 6 trials (measured ~11x)
-    assert all(b < a for a, b in zip(errs, errs[1:], strict=False))
+    assert all(b < a for a, b in itertools.pairwise(errs))
     assert errs[-1] < errs[0] / 5
     assert json.loads((run / "run.json").read_text())["status"] == "done"
     assert MemoryStore(run).last() == 6
@@ -73,7 +74,7 @@ def test_resume_accepts_more_trials_and_refuses_other_changes(tmp_path):
         resume_config(tmp_path, ["learner.kLD=2.0", "plant.tilt_deg=20", "campaign.n_trials=5"])
     assert "learner.kLD" in str(e.value) and "plant.tilt_deg" in str(e.value)
     assert "campaign.n_trials" not in str(e.value).split("may change")[0]
-    with pytest.raises(ResumeMismatchError, match="campaign.seed"):
+    with pytest.raises(ResumeMismatchError, match=r"campaign\.seed"):
         resume_config(tmp_path, ["campaign.seed=3"])
     container = resume_config(tmp_path, ["campaign.n_trials=4"])
     result = TrialManager.open(tmp_path, container).run()
