@@ -17,7 +17,7 @@ def time_grid(duration: float, dt: float) -> np.ndarray:
     """Sample instants 0, dt, ..., duration (inclusive when duration is a multiple of dt), shape (N,)."""
     if dt <= 0 or duration <= 0:
         raise ValueError(f"time_grid needs duration > 0 and dt > 0, got duration={duration}, dt={dt}")
-    n = int(round(duration / dt)) + 1
+    n = round(duration / dt) + 1
     return np.arange(n) * dt
 
 

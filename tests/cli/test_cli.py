@@ -58,6 +58,8 @@ def test_resume_errors_are_clear(tmp_path):
     assert p.returncode == 0, p.stderr
     assert len((run / "ledger.jsonl").read_text().splitlines()) == 3
     assert p.stdout.strip().splitlines()[-1] == str(run.resolve())
+    p = run_cli([f"report={run}"], cwd=ROOT)
+    assert p.returncode == 0 and "rms_joint_error_rad" in p.stdout and len(p.stdout.splitlines()) >= 5
 
 
 def test_joblib_sweep_runs_one_resumable_run_dir_per_job(tmp_path):
