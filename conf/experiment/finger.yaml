@@ -33,10 +33,17 @@ controller:                    # eq. 6 feedback
   kP: 2.0                      # N m/rad
   kD: 0.1                      # N m s/rad
 
+model:                         # what a model-based learner believes (no payload, gravity or Coulomb friction)
+  joint_inertia: 5.0e-3        # kg m^2
+  viscous_friction: 0.05       # N m s/rad
+
 learner:                       # eq. 7
-  name: pd_type                # pd_type | p_type
+  name: pd_type                # pd_type | p_type | norm_optimal (then set q_filter.cutoff_hz: null)
   kLP: 1.0
   kLD: 1.5
   q_filter:
     cutoff_hz: 5.0             # zero-phase Butterworth; null = no Q-filter; must be < Nyquist (100 Hz)
     order: 2
+  norm_optimal:                # only for name: norm_optimal, on the lifted model of the PD loop
+    qe: 1.0                    # weight on the predicted error, 1/rad^2
+    s: 1.0e-4                  # weight on the feedforward change, 1/(N m)^2

@@ -20,7 +20,8 @@ import numpy as np
 from omegaconf import DictConfig
 
 from ilcframe.experiments.base import check, register_experiment, typed_section
-from ilcframe.experiments.learners import PDLearnerConfig, PDTypeLearner, make_qfilter
+from ilcframe.experiments.finger_model import lifted_closed_loop
+from ilcframe.experiments.learners import NormOptimalLearner, PDLearnerConfig, PDTypeLearner, make_qfilter
 from ilcframe.planning.trajectories import concatenate, hold, quintic
 from ilcframe.signals import TrialRecord, time_grid
 from ilcframe.sim.single_finger import FingerRigConfig, SingleFingerRig
@@ -55,11 +56,24 @@ class PDGains:
 
 
 @dataclass(frozen=True)
+class FingerModelConfig:
+    """What the controller and a model-based learner believe: no payload, no gravity, no Coulomb friction."""
+
+    joint_inertia: float = 5e-3  # kg m^2
+    viscous_friction: float = 0.05  # N m s / rad
+
+    def __post_init__(self) -> None:
+        check(self.joint_inertia > 0, "joint_inertia", f"must be > 0, got {self.joint_inertia}")
+        check(self.viscous_friction >= 0, "viscous_friction", f"must be >= 0, got {self.viscous_friction}")
+
+
+@dataclass(frozen=True)
 class FingerConfig:
     plant: FingerRigConfig = field(default_factory=FingerRigConfig)
     task: FingerTaskConfig = field(default_factory=FingerTaskConfig)
     controller: PDGains = field(default_factory=PDGains)
     learner: PDLearnerConfig = field(default_factory=PDLearnerConfig)
+    model: FingerModelConfig = field(default_factory=FingerModelConfig)
 
 
 METRICS = {
@@ -87,7 +101,12 @@ class FingerExperiment:
         q, qd, _ = traj.evaluate(self.t)
         self.theta_d, self.omega_d = q[:, 0], qd[:, 0]
         qf = make_qfilter(cfg.learner.q_filter, 1.0 / dt, "learner")
-        self.learner = PDTypeLearner(cfg.learner, (self.t.size, 1), qf)
+        if cfg.learner.name == "norm_optimal":
+            m, g = cfg.model, cfg.controller
+            G = lifted_closed_loop(m.joint_inertia, m.viscous_friction, g.kP, g.kD, dt, self.t.size)
+            self.learner = NormOptimalLearner(cfg.learner, (self.t.size, 1), qf, G=G)
+        else:
+            self.learner = PDTypeLearner(cfg.learner, (self.t.size, 1), qf)
 
     def run_trial(self, memory, k: int, rng: np.random.Generator) -> TrialRecord:
         c, g = self.cfg.plant, self.cfg.controller
@@ -128,7 +147,8 @@ class FingerExperiment:
 
 @register_experiment("finger")
 def build(cfg: DictConfig) -> FingerExperiment:
-    sections = {key: cfg.get(key) for key in ("plant", "task", "controller", "learner") if cfg.get(key) is not None}
+    keys = ("plant", "task", "controller", "learner", "model")
+    sections = {key: cfg.get(key) for key in keys if cfg.get(key) is not None}
     return FingerExperiment(_typed(sections))
 
 
@@ -139,4 +159,5 @@ def _typed(sections: dict) -> FingerConfig:
         task=typed_section(sections.get("task"), FingerTaskConfig, "task"),
         controller=typed_section(sections.get("controller"), PDGains, "controller"),
         learner=typed_section(sections.get("learner"), PDLearnerConfig, "learner"),
+        model=typed_section(sections.get("model"), FingerModelConfig, "model"),
     )

@@ -8,6 +8,10 @@ PD-type (SPEC eq. 7) with an optional zero-phase Q-filter applied to the whole u
     u_{k+1} = Q[ u_k + kLP e_k(t+1) + kLD (e_k(t+1) - e_k(t)) ],    u_1 = 0
 
 P-type is the same with kLD = 0 (and its own law function, kept separate for clarity).
+
+Norm-optimal (beyond the papers) on a lifted model G of the loop (e.g. ``finger_model.lifted_closed_loop``):
+
+    u_{k+1} = u_k + (G^T Qe G + S)^-1 G^T Qe e_k         (Qe = qe I, S = s I), then the optional Q-filter
 """
 
 from __future__ import annotations
@@ -20,6 +24,7 @@ import numpy as np
 from ilcframe.errors import ConfigError
 from ilcframe.experiments.base import Memory, check
 from ilcframe.learning.laws import p_type, pd_type
+from ilcframe.learning.norm_optimal import NormOptimalILC
 from ilcframe.learning.qfilter import ZeroPhaseLowPass
 from ilcframe.signals import TrialRecord
 
@@ -37,7 +42,17 @@ class QFilterConfig:
         check(1 <= self.order <= 8, "q_filter.order", f"must be 1..8, got {self.order}")
 
 
-LEARNER_NAMES = ("pd_type", "p_type")
+LEARNER_NAMES = ("pd_type", "p_type", "norm_optimal")
+
+
+@dataclass(frozen=True)
+class NormOptimalWeights:
+    qe: float = 1.0  # weight on the predicted error, 1/rad^2
+    s: float = 1e-4  # weight on the change of the feedforward, 1/(N m)^2
+
+    def __post_init__(self) -> None:
+        check(self.qe > 0, "norm_optimal.qe", f"must be > 0, got {self.qe}")
+        check(self.s > 0, "norm_optimal.s", f"must be > 0 (it keeps the update well posed), got {self.s}")
 
 
 @dataclass(frozen=True)
@@ -46,6 +61,7 @@ class PDLearnerConfig:
     kLP: float = 1.0
     kLD: float = 1.5
     q_filter: QFilterConfig = field(default_factory=QFilterConfig)
+    norm_optimal: NormOptimalWeights = field(default_factory=NormOptimalWeights)
 
     def __post_init__(self) -> None:
         check(self.name in LEARNER_NAMES, "name", f"unknown learner {self.name!r}", ", ".join(LEARNER_NAMES))
@@ -79,10 +95,26 @@ class PDTypeLearner:
 
     def update(self, memory: Memory, record: TrialRecord, k: int) -> Memory:
         u, e = memory[self.key], record.signals[self.error_signal].reshape(self.shape)
-        if self.cfg.name == "p_type":
-            nxt = p_type(u, e, self.cfg.kLP)
-        else:
-            nxt = pd_type(u, e, self.cfg.kLP, self.cfg.kLD)
+        nxt = self._law(u, e)
         if self.qfilter is not None:
             nxt = self.qfilter(nxt)
         return {**memory, self.key: nxt}
+
+    def _law(self, u: np.ndarray, e: np.ndarray) -> np.ndarray:
+        if self.cfg.name == "p_type":
+            return p_type(u, e, self.cfg.kLP)
+        return pd_type(u, e, self.cfg.kLP, self.cfg.kLD)
+
+
+@dataclass
+class NormOptimalLearner(PDTypeLearner):
+    """Norm-optimal ILC with the model's lifted matrix G (N-1, N-1) (shift 1: u(t) acts on e(t+1))."""
+
+    G: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        w = self.cfg.norm_optimal
+        self._ilc = NormOptimalILC(self.G, w.qe, w.s, shift=1)
+
+    def _law(self, u: np.ndarray, e: np.ndarray) -> np.ndarray:
+        return self._ilc.update(u, e)
