@@ -78,7 +78,7 @@ def trajectory_states(rig_name: str, obj_name: str, duration: float = 6.01, rate
     """(rig, obj, theta (N, 2), pose (N, 3)) sampled at ``rate`` Hz from a pushing motion of the left finger."""
     sim, cmds = _held_rig(rig_name, obj_name)
     th0 = sim.state().theta[0]
-    n = round(duration * rate) + 1
+    n = round(duration * rate)  # 601 samples k / rate, k = 0..600, for the paper's T = 6.01 s
     t = np.arange(n) / rate
     s = np.clip(t / duration, 0.0, 1.0)
     shape = 10 * s**3 - 15 * s**4 + 6 * s**5
@@ -93,8 +93,8 @@ def trajectory_states(rig_name: str, obj_name: str, duration: float = 6.01, rate
     return sim.layout, sim.object, theta, pose
 
 
-def bench_torque_range(rig_name: str, obj_name: str) -> None:
-    rig, obj, theta, pose = trajectory_states(rig_name, obj_name)
+def bench_torque_range(rig_name: str, obj_name: str, duration: float = 6.01) -> None:
+    rig, obj, theta, pose = trajectory_states(rig_name, obj_name, duration)
     tol = rig.mechanics.contact_tol_m
     problems = [
         statics_problem(rig, obj, detect_contacts(scene_of(rig, obj, th, p), tol), th, p, 1)
@@ -144,6 +144,7 @@ def main(argv: list[str]) -> None:
     ap.add_argument("--rig", default="two_finger")
     ap.add_argument("--object", default="asym_hexagon")
     ap.add_argument("--seconds", type=float, default=5.0, help="simulated seconds for the stepping benchmark")
+    ap.add_argument("--duration", type=float, default=6.01, help="trajectory length for the torque ranges (s)")
     args = ap.parse_args(argv)
     bench_steps(args.rig, args.object, args.seconds)
-    bench_torque_range(args.rig, args.object)
+    bench_torque_range(args.rig, args.object, args.duration)

@@ -1,0 +1,1 @@
+"""ilcframe.viz: figures of rig states and results (matplotlib, Agg)."""
