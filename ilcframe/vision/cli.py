@@ -1,0 +1,187 @@
+"""Command line for real camera frames: the same calibration and pose estimator as the simulated rig.
+
+    python -m ilcframe.vision calibrate --images DIR --pattern 9x6 --square 0.01 --out camera.yaml
+           [--reference IMAGE --origin X,Y [--reference-pattern 9x6 --reference-square S]] [--free-k3]
+    python -m ilcframe.vision estimate --camera camera.yaml --markers markers.yaml --frames DIR --out poses.csv
+           [--reference IMAGE --origin X,Y --pattern 9x6 --square S] [--max-residual-mm R] [--no-roi]
+
+``calibrate`` reads every image in DIR (png, jpg, bmp, tif), finds the checkerboard (``--pattern`` inner corners
+cols x rows, ``--square`` side in m), runs ``cv2.calibrateCamera`` and writes a camera file (resolution,
+intrinsics, RMS reprojection error). With ``--reference`` it also finds the plate: a board lying on the plate,
+its first inner corner at plate point ``--origin`` (m), its axes along the plate's x (right) and y (up).
+
+``estimate`` reads the frames in name order and writes ``frame,x,y,theta,residual,valid`` (m, rad, m; NaN and
+valid=0 for frames whose markers were not all found). The plate pose comes from ``--reference`` or else from the
+camera file's ``plate_pose``. Frames are read as 8-bit grayscale.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import logging
+import sys
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ilcframe.errors import IlcError
+from ilcframe.vision.calibration import (
+    CalibrationError,
+    calibrate,
+    load_camera_file,
+    plate_pose_from_view,
+    save_camera_file,
+)
+from ilcframe.vision.camera_model import PinholeCamera
+from ilcframe.vision.config import EstimatorConfig, marker_config
+from ilcframe.vision.detect import InvalidFrameError
+from ilcframe.vision.pose import PoseEstimator
+from ilcframe.vision.scene import MarkerLayout
+
+log = logging.getLogger(__name__)
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".pgm")
+
+
+def _pattern(text: str) -> tuple[int, int]:
+    try:
+        cols, rows = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"pattern must be COLSxROWS inner corners, e.g. 9x6, got {text!r}") from None
+    return cols, rows
+
+
+def _xy(text: str) -> tuple[float, float]:
+    try:
+        x, y = (float(v) for v in text.split(","))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected X,Y in metres, got {text!r}") from None
+    return x, y
+
+
+def _images(folder: str) -> list[Path]:
+    d = Path(folder)
+    if not d.is_dir():
+        raise CalibrationError(f"{d} is not a folder")
+    files = sorted(p for p in d.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES)
+    if not files:
+        raise CalibrationError(f"{d} holds no images ({', '.join(IMAGE_SUFFIXES)})")
+    return files
+
+
+def _read(path: Path) -> np.ndarray:
+    img = cv2.imread(str(path), cv2.IMREAD_GRAYSCALE)
+    if img is None:
+        raise InvalidFrameError(f"{path}: not a readable image")
+    return img
+
+
+def cmd_calibrate(a: argparse.Namespace) -> int:
+    files = _images(a.images)
+    result = calibrate([_read(p) for p in files], a.pattern, a.square, [p.name for p in files], fix_k3=not a.free_k3)
+    plate = None
+    info = {"pattern": list(a.pattern), "square_m": a.square, "images": str(a.images)}
+    if a.reference:
+        ref_pattern = a.reference_pattern or a.pattern
+        ref_square = a.reference_square or a.square
+        if a.origin is None:
+            raise CalibrationError("--reference needs --origin X,Y (plate coordinates of its first inner corner)")
+        R, t, err = plate_pose_from_view(
+            _read(Path(a.reference)), result.K, result.dist, ref_pattern, ref_square, a.origin
+        )
+        plate = (R, t)
+        info |= {"reference": str(a.reference), "reference_rms_px": err, "reference_origin_m": list(a.origin)}
+    save_camera_file(a.out, result, plate, info)
+    print(
+        f"calibrated from {len(result.views_used)} views (rejected {len(result.views_rejected)}): RMS "
+        f"reprojection error {result.rms_px:.3f} px; fx={result.K[0, 0]:.2f} fy={result.K[1, 1]:.2f} "
+        f"cx={result.K[0, 2]:.2f} cy={result.K[1, 2]:.2f}; wrote {a.out}"
+    )
+    return 0
+
+
+def cmd_estimate(a: argparse.Namespace) -> int:
+    cam, K, dist, size = load_camera_file(a.camera)
+    if a.reference:
+        if a.origin is None or a.pattern is None or a.square is None:
+            raise CalibrationError("--reference needs --origin X,Y, --pattern and --square of the reference board")
+        R, t, err = plate_pose_from_view(_read(Path(a.reference)), K, dist, a.pattern, a.square, a.origin)
+        log.info("plate pose from %s: reprojection error %.3f px", a.reference, err)
+        cam = PinholeCamera(K, dist, size, R, t)
+    if cam is None:
+        raise CalibrationError(
+            f"{a.camera} has no plate_pose: give a reference view (--reference, --origin, "
+            "--pattern, --square) or calibrate with --reference"
+        )
+    layout = MarkerLayout.from_config(marker_config(a.markers))
+    cfg = EstimatorConfig(max_residual_m=a.max_residual_mm * 1e-3, use_roi=not a.no_roi)
+    est = PoseEstimator(cam, layout, cfg)
+    files = _images(a.frames)
+    hint = None
+    n_valid = 0
+    with open(a.out, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["frame", "x", "y", "theta", "residual", "valid"])
+        for p in files:
+            try:
+                e = est.estimate(_read(p), hint)
+            except InvalidFrameError as err:
+                log.warning("%s", err)
+                w.writerow([p.name, "nan", "nan", "nan", "nan", 0])
+                continue
+            if not e.valid:
+                log.info("%s: invalid (%s)", p.name, e.reason)
+            hint = e.pose if e.valid else hint
+            n_valid += e.valid
+            w.writerow([p.name, *(repr(float(v)) for v in e.pose), repr(float(e.residual)), int(e.valid)])
+    print(f"{n_valid} of {len(files)} frames valid; wrote {a.out}")
+    return 0
+
+
+def parser() -> argparse.ArgumentParser:
+    ap = argparse.ArgumentParser(prog="python -m ilcframe.vision", description=__doc__.split("\n\n")[0])
+    sub = ap.add_subparsers(dest="command", required=True)
+    c = sub.add_parser("calibrate", help="calibrate a camera from checkerboard images")
+    c.add_argument("--images", required=True, help="folder of checkerboard images")
+    c.add_argument("--pattern", required=True, type=_pattern, help="inner corners COLSxROWS, e.g. 9x6")
+    c.add_argument("--square", required=True, type=float, help="square side, m")
+    c.add_argument("--out", required=True, help="camera file to write (YAML)")
+    c.add_argument("--reference", help="image of a board lying on the plate (gives the plate pose)")
+    c.add_argument(
+        "--origin",
+        type=_xy,
+        help="plate X,Y (m) of the reference board's first inner corner; write a negative X as --origin=-0.1,0.02",
+    )
+    c.add_argument("--reference-pattern", type=_pattern, help="reference board inner corners (default --pattern)")
+    c.add_argument("--reference-square", type=float, help="reference board square, m (default --square)")
+    c.add_argument("--free-k3", action="store_true", help="also fit k3 (default: k3 = 0)")
+    c.set_defaults(func=cmd_calibrate)
+    e = sub.add_parser("estimate", help="estimate object poses from a folder of frames")
+    e.add_argument("--camera", required=True, help="camera file from `calibrate`")
+    e.add_argument("--markers", required=True, help="marker layout YAML (radius_m, face_height_m, positions_obj_m)")
+    e.add_argument("--frames", required=True, help="folder of frames")
+    e.add_argument("--out", required=True, help="CSV to write")
+    e.add_argument("--reference", help="reference view of a board on the plate (else the camera file's plate_pose)")
+    e.add_argument("--origin", type=_xy, help="plate X,Y (m) of the reference board's first inner corner")
+    e.add_argument("--pattern", type=_pattern, help="reference board inner corners COLSxROWS")
+    e.add_argument("--square", type=float, help="reference board square, m")
+    e.add_argument(
+        "--max-residual-mm",
+        type=float,
+        default=EstimatorConfig().max_residual_m * 1e3,
+        help="RMS fit residual above which a frame is invalid, mm",
+    )
+    e.add_argument("--no-roi", action="store_true", help="search every frame in full (no tracking window)")
+    e.set_defaults(func=cmd_estimate)
+    return ap
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = parser().parse_args(argv)
+    logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
+    try:
+        return int(args.func(args))
+    except IlcError as err:
+        print(f"error: {err}", file=sys.stderr)
+        return 2

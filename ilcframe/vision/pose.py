@@ -1,0 +1,139 @@
+"""Object pose (x, y, theta) from the three marker centres in one frame (SPEC §1).
+
+Marker image centres are undistorted with the *calibrated* intrinsics and back-projected onto the marker face
+plane z = h of the plate (:meth:`PinholeCamera.backproject_to_plane`), giving plate points q_i. The pose is the
+least-squares proper rigid map of the layout p_i onto them (2-D Kabsch, closed form):
+
+    min_{θ, t} Σ_i |R(θ) p_i + t − q_i|²,   p̃ = p − p̄, q̃ = q − q̄
+    θ = atan2( Σ p̃_x q̃_y − p̃_y q̃_x ,  Σ p̃_x q̃_x + p̃_y q̃_y ),   t = q̄ − R(θ) p̄
+    residual = sqrt( (1/3) Σ_i |R p_i + t − q_i|² )
+
+Identity: the layout is a scalene triangle whose wrong assignments misfit by millimetres
+(:meth:`MarkerLayout.identity_margin`), so every assignment of the detected blobs to the markers is fitted and the
+best kept — which fixes theta over the full circle. A frame is valid only when three markers are accepted, the best
+residual is at most ``max_residual_m`` and no other assignment comes within twice that.
+
+Search: with a hint (the last pose) the markers are refined in windows around their predicted positions; if that
+fails the whole frame is searched.
+"""
+
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ilcframe.vision.camera_model import PinholeCamera
+from ilcframe.vision.config import EstimatorConfig
+from ilcframe.vision.detect import MarkerBlob, MarkerDetector, as_gray
+from ilcframe.vision.scene import MarkerLayout, transform_points
+
+_PERMS = np.array(list(itertools.permutations(range(3))))
+
+
+def rigid_fit(p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Least-squares proper rigid fits of layout p (3, 2) onto point sets q (m, 3, 2).
+
+    Returns poses (m, 3) as (x, y, theta) with theta in (−π, π], and RMS residuals (m,) in q's unit.
+    """
+    q = np.asarray(q, float)
+    pbar, qbar = p.mean(axis=0), q.mean(axis=1)
+    pc, qc = p - pbar, q - qbar[:, None, :]
+    s = np.sum(pc[:, 0] * qc[..., 1] - pc[:, 1] * qc[..., 0], axis=1)
+    c = np.sum(pc[:, 0] * qc[..., 0] + pc[:, 1] * qc[..., 1], axis=1)
+    th = np.arctan2(s, c)
+    cos, sin = np.cos(th), np.sin(th)
+    rp_x = cos[:, None] * p[:, 0] - sin[:, None] * p[:, 1]
+    rp_y = sin[:, None] * p[:, 0] + cos[:, None] * p[:, 1]
+    tx = qbar[:, 0] - (cos * pbar[0] - sin * pbar[1])
+    ty = qbar[:, 1] - (sin * pbar[0] + cos * pbar[1])
+    rx = rp_x + tx[:, None] - q[..., 0]
+    ry = rp_y + ty[:, None] - q[..., 1]
+    res = np.sqrt(np.mean(rx * rx + ry * ry, axis=1))
+    return np.stack([tx, ty, th], axis=1), res
+
+
+@dataclass(frozen=True)
+class PoseEstimate:
+    """One frame's estimate. pose (3,) x, y, theta (NaN when not valid); residual m; markers_px (3, 2) the
+    marker centres in layout order (NaN where unknown); reason says why a frame is invalid ("" when valid)."""
+
+    pose: np.ndarray
+    residual: float
+    valid: bool
+    reason: str = ""
+    markers_px: np.ndarray = field(default_factory=lambda: np.full((3, 2), np.nan))
+    n_found: int = 0
+    used_roi: bool = False
+
+
+def _invalid(reason: str, n_found: int = 0, residual: float = np.nan, used_roi: bool = False) -> PoseEstimate:
+    return PoseEstimate(np.full(3, np.nan), residual, False, reason, np.full((3, 2), np.nan), n_found, used_roi)
+
+
+class PoseEstimator:
+    """Marker detection + back-projection + rigid fit with a calibrated camera.
+
+    camera: intrinsics from calibration and the plate pose (from a reference view or the config), never the
+    renderer's ground truth. layout: the marker layout. cfg: thresholds.
+    """
+
+    def __init__(self, camera: PinholeCamera, layout: MarkerLayout, cfg: EstimatorConfig):
+        self.camera, self.layout, self.cfg = camera, layout, cfg
+        self.radius_px = layout.radius * camera.pixels_per_metre(layout.face_height)
+        self.detector = MarkerDetector(self.radius_px, cfg)
+
+    def estimate(self, image: np.ndarray, hint: np.ndarray | None = None) -> PoseEstimate:
+        """Pose of the object in ``image`` ((H, W) or (H, W, 3) uint8). hint: (3,) a recent pose, or None.
+
+        Raises InvalidFrameError for frames that are not usable images; returns an invalid estimate (with the
+        reason) when the markers are not all found or do not fit the layout.
+        """
+        gray = as_gray(image, self.camera.size)
+        if hint is not None and self.cfg.use_roi and np.all(np.isfinite(hint)):
+            est = self._around(gray, np.asarray(hint, float))
+            if est.valid:
+                return est
+        return self._search(gray)
+
+    def _around(self, gray: np.ndarray, hint: np.ndarray) -> PoseEstimate:
+        lay = self.layout
+        guess = self.camera.project_at_height(transform_points(lay.positions_obj, hint), lay.face_height)
+        blobs = [self.detector.refine(gray, g) for g in guess]
+        if not all(isinstance(b, MarkerBlob) for b in blobs):
+            return _invalid("not all markers near the hint", used_roi=True)
+        px = np.array([b.centre for b in blobs])  # type: ignore[union-attr]
+        q = self.camera.backproject_to_plane(px, lay.face_height)
+        poses, res = rigid_fit(lay.positions_obj, q[None])
+        if res[0] > self.cfg.max_residual_m:
+            return _invalid("residual too large near the hint", 3, float(res[0]), True)
+        return PoseEstimate(poses[0], float(res[0]), True, "", px, 3, True)
+
+    def _search(self, gray: np.ndarray) -> PoseEstimate:
+        lay, cfg = self.layout, self.cfg
+        found: list[np.ndarray] = []
+        reasons: list[str] = []
+        for g in self.detector.candidates(gray):
+            b = self.detector.refine(gray, g)
+            if isinstance(b, str):
+                reasons.append(b)
+            elif all(np.hypot(*(b.centre - f)) > self.radius_px for f in found):
+                found.append(b.centre)
+        if len(found) < 3:
+            why = f"; rejected: {sorted(set(reasons))}" if reasons else ""
+            return _invalid(f"marker lost: found {len(found)} of 3 markers{why}", len(found))
+        px = np.array(found)
+        q = self.camera.backproject_to_plane(px, lay.face_height)
+        triples = np.array(list(itertools.combinations(range(len(px)), 3)))
+        assign = triples[:, _PERMS].reshape(-1, 3)  # every ordered triple: detected index for marker 0, 1, 2
+        poses, res = rigid_fit(lay.positions_obj, q[assign])
+        order = np.argsort(res)
+        best = order[0]
+        if res[best] > cfg.max_residual_m:
+            return _invalid(
+                f"markers do not fit the layout: residual {res[best] * 1e3:.2f} mm", len(px), float(res[best])
+            )
+        if len(order) > 1 and res[order[1]] < 2 * cfg.max_residual_m:
+            return _invalid("ambiguous marker assignment", len(px), float(res[best]))
+        return PoseEstimate(poses[best], float(res[best]), True, "", px[assign[best]], len(px), False)
