@@ -15,7 +15,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from ilcframe.experiments.base import check
+from ilcframe.config.sections import check
 
 FAULT_POLICIES = ("continue", "stop")
 

@@ -17,21 +17,25 @@ Experiments register a builder under their config name::
     def build(cfg: DictConfig) -> Experiment: ...
 
 ``cfg`` is the whole composed run config (``experiment_name``, ``campaign`` and the experiment's own sections);
-:func:`typed_section` turns one section into a validated frozen dataclass, with errors naming the key.
+:func:`~ilcframe.config.sections.typed_section` (re-exported here) turns one section into a validated frozen
+dataclass, with errors naming the key.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Callable, Mapping
-from typing import Any, Protocol, TypeVar
+from collections.abc import Callable
+from typing import Any, Protocol
 
 import numpy as np
-from omegaconf import DictConfig, OmegaConf
-from omegaconf.errors import OmegaConfBaseException
+from omegaconf import DictConfig
 
+from ilcframe.config.sections import check, typed_section
 from ilcframe.errors import ConfigError
 from ilcframe.signals import TrialRecord
+
+__all__ = ["Experiment", "Learner", "Memory", "build_experiment", "check", "experiment_names",
+           "register_experiment", "typed_section"]
 
 Memory = dict[str, np.ndarray]
 
@@ -103,45 +107,6 @@ def _import_all() -> None:
     for mod in pkgutil.iter_modules(pkg.__path__):
         if not mod.name.startswith("_") and mod.name != "base":
             importlib.import_module(f"ilcframe.experiments.{mod.name}")
-
-
-T = TypeVar("T")
-
-
-def typed_section(cfg: DictConfig | Mapping[str, Any] | None, schema: type[T], key: str) -> T:
-    """Convert config section ``key`` to the dataclass ``schema``, validating types and values.
-
-    Unknown keys, wrong types and failed ``__post_init__`` checks become a :class:`ConfigError` naming
-    ``key.<field>``. A ``ConfigError`` raised in ``__post_init__`` with a bare field name gets the prefix added.
-    """
-    try:
-        base = OmegaConf.structured(schema)
-        _writable(base)  # frozen dataclasses make read-only nodes; to_object makes the result frozen again
-        merged = OmegaConf.merge(base, cfg if cfg is not None else {})
-        return OmegaConf.to_object(merged)  # type: ignore[return-value]
-    except ConfigError as e:
-        sub = e.key if e.key.startswith(key + ".") else f"{key}.{e.key}"
-        raise ConfigError(sub, str(e).split(": ", 1)[1]) from None
-    except OmegaConfBaseException as e:
-        full = getattr(e, "full_key", None) or ""
-        msg = getattr(e, "msg", None) or str(e).splitlines()[0]
-        where = f"{key}.{full}" if full else key
-        raise ConfigError(where, msg.splitlines()[0]) from None
-
-
-def _writable(node: Any) -> None:
-    node._set_flag("readonly", None)
-    if isinstance(node, DictConfig):
-        for k in node.keys():
-            child = node._get_node(k)
-            if child is not None:
-                _writable(child)
-
-
-def check(cond: bool, key: str, problem: str, allowed: str | None = None) -> None:
-    """Raise ``ConfigError(key, problem, allowed)`` unless ``cond``; for ``__post_init__`` validation."""
-    if not cond:
-        raise ConfigError(key, problem, allowed)
 
 
 def asdict(obj: Any) -> dict[str, Any]:

@@ -18,7 +18,7 @@ from typing import Any
 from omegaconf import OmegaConf
 
 from ilcframe.errors import ConfigError
-from ilcframe.experiments.base import check, typed_section
+from ilcframe.config.sections import check, typed_section
 
 LOST_POLICIES = ("hold_last", "interpolate", "raise")
 FILTER_KINDS = ("none", "constant_velocity")

@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 
 from ilcframe.errors import ConfigError, GeometryError
-from ilcframe.experiments.base import check, typed_section
+from ilcframe.config.sections import check, typed_section
 from ilcframe.models.wholearm.geometry import (
     centroid,
     point_in_polygon,
