@@ -17,8 +17,8 @@ from typing import Any
 
 from omegaconf import OmegaConf
 
-from ilcframe.errors import ConfigError
 from ilcframe.config.sections import check, typed_section
+from ilcframe.errors import ConfigError
 
 LOST_POLICIES = ("hold_last", "interpolate", "raise")
 FILTER_KINDS = ("none", "constant_velocity")

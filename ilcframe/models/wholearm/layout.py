@@ -26,8 +26,8 @@ from typing import Any
 
 import numpy as np
 
-from ilcframe.errors import ConfigError, GeometryError
 from ilcframe.config.sections import check, typed_section
+from ilcframe.errors import ConfigError, GeometryError
 from ilcframe.models.wholearm.geometry import (
     centroid,
     point_in_polygon,
