@@ -2,7 +2,7 @@
 # every key below can be overridden on the command line, e.g. `campaign.n_trials=30 learner.kLP=0.5`.
 defaults:
   - _self_
-  - experiment: finger
+  - experiment: wholearm_asym_hexagon
 
 experiment_name: ???          # set by the experiment file
 resume: null                  # python -m ilcframe resume=<run_dir> continues a stopped or killed run

@@ -28,7 +28,8 @@ from ilcframe.runner.resume import resume_config
 
 def _cfg(n_trials: int):
     with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        return compose("config", overrides=[f"campaign.n_trials={n_trials}", "campaign.progress=false"])
+        overrides = ["experiment=finger", f"campaign.n_trials={n_trials}", "campaign.progress=false"]
+        return compose("config", overrides=overrides)
 
 
 def _resume_latency(run: Path, n: int, repeats: int = 7) -> float:

@@ -11,8 +11,9 @@ from nbclient import NotebookClient
 
 def test_convergence_notebook_runs_on_a_run_and_a_sweep(tmp_path):
     run, sweep = tmp_path / "run", tmp_path / "sweep"
-    assert run_cli([f"hydra.run.dir={run}", "campaign.n_trials=4", "campaign.progress=false"], cwd=ROOT).returncode == 0
-    p = run_cli(["-m", "learner.kLP=0.5,1.0", f"hydra.sweep.dir={sweep}", "campaign.n_trials=3",
+    args = ["experiment=finger", f"hydra.run.dir={run}", "campaign.n_trials=4", "campaign.progress=false"]
+    assert run_cli(args, cwd=ROOT).returncode == 0
+    p = run_cli(["-m", "experiment=finger", "learner.kLP=0.5,1.0", f"hydra.sweep.dir={sweep}", "campaign.n_trials=3",
                  "campaign.progress=false"], cwd=ROOT)
     assert p.returncode == 0, p.stderr
     nb = nbformat.read(ROOT / "analysis" / "convergence.ipynb", as_version=4)

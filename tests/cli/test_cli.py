@@ -8,9 +8,14 @@ import pytest
 from _support import ROOT, compose_config, run_cli
 
 
-def test_default_campaign_end_to_end(tmp_path):
+def test_default_campaign_is_the_asymmetric_hexagon_whole_arm_campaign():
+    cfg = compose_config([])
+    assert cfg.experiment_name == "wholearm_asym_hexagon" and cfg.campaign.n_trials == 17
+
+
+def test_finger_campaign_end_to_end(tmp_path):
     run = tmp_path / "run"
-    p = run_cli([f"hydra.run.dir={run}"], cwd=ROOT)
+    p = run_cli(["experiment=finger", f"hydra.run.dir={run}"], cwd=ROOT)
     assert p.returncode == 0, p.stderr
     assert p.stdout.strip().splitlines()[-1] == str(run.resolve())  # the run dir is the last line
     s = json.loads((run / "summary.json").read_text())
@@ -34,8 +39,8 @@ def test_default_campaign_end_to_end(tmp_path):
 )
 def test_bad_input_names_the_key_and_writes_nothing(tmp_path, override, key):
     run = tmp_path / "run"
-    p = run_cli([f"hydra.run.dir={run}", "+plant.no_such_key=1" if "no_such" in override else override],
-                cwd=ROOT)
+    bad = "+plant.no_such_key=1" if "no_such" in override else override
+    p = run_cli(["experiment=finger", f"hydra.run.dir={run}", bad], cwd=ROOT)
     assert p.returncode == 2
     assert key in p.stderr and "error:" in p.stderr
     assert "Traceback" not in p.stderr
@@ -51,7 +56,7 @@ def test_resume_errors_are_clear(tmp_path):
     p = run_cli([f"resume={tmp_path / 'missing'}"], cwd=ROOT)
     assert p.returncode == 2 and "not a directory" in p.stderr
     run = tmp_path / "run"
-    assert run_cli([f"hydra.run.dir={run}", "campaign.n_trials=2"], cwd=ROOT).returncode == 0
+    assert run_cli(["experiment=finger", f"hydra.run.dir={run}", "campaign.n_trials=2"], cwd=ROOT).returncode == 0
     p = run_cli([f"resume={run}", "learner.kLP=0.2"], cwd=ROOT)
     assert p.returncode == 2 and "learner.kLP: 1.0 -> 0.2" in p.stderr
     p = run_cli([f"resume={run}", "campaign.n_trials=3", "campaign.progress=false"], cwd=ROOT)
@@ -64,7 +69,7 @@ def test_resume_errors_are_clear(tmp_path):
 
 def test_joblib_sweep_runs_one_resumable_run_dir_per_job(tmp_path):
     sweep = tmp_path / "sweep"
-    p = run_cli(["-m", "learner.kLP=0.5,1.0", "hydra/launcher=joblib", f"hydra.sweep.dir={sweep}",
+    p = run_cli(["-m", "experiment=finger", "learner.kLP=0.5,1.0", "hydra/launcher=joblib", f"hydra.sweep.dir={sweep}",
                  "campaign.n_trials=3", "campaign.progress=false"], cwd=ROOT, timeout=300)
     assert p.returncode == 0, p.stderr
     for job in ("0", "1"):
@@ -86,5 +91,5 @@ def test_shipped_launcher_configs_compose(launcher, target):
 
 
 def test_config_composes_with_overrides():
-    cfg = compose_config(["learner.kLP=0.2", "campaign.n_trials=40"])
+    cfg = compose_config(["experiment=finger", "learner.kLP=0.2", "campaign.n_trials=40"])
     assert cfg.experiment_name == "finger" and cfg.learner.kLP == 0.2 and cfg.campaign.n_trials == 40

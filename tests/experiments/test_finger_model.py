@@ -44,7 +44,7 @@ def test_analysis_pd_type_converges_but_is_not_monotonic_norm_optimal_is():
 
 
 def test_norm_optimal_finger_learns_fast_on_the_mismatched_rig():
-    cfg = compose_config(["learner.name=norm_optimal", "learner.q_filter.cutoff_hz=null"])
+    cfg = compose_config(["experiment=finger", "learner.name=norm_optimal", "learner.q_filter.cutoff_hz=null"])
     exp = build_experiment(cfg)
     memory = exp.learner.initial()
     errs = []

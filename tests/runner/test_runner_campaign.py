@@ -19,7 +19,7 @@ from ilcframe.runner.resume import resume_config
 
 
 def _cfg(*overrides):
-    return compose_config(["campaign.progress=false", *overrides])
+    return compose_config(["experiment=finger", "campaign.progress=false", *overrides])
 
 
 def test_campaign_writes_the_run_layout_and_learns(tmp_path):

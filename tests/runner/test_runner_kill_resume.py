@@ -19,7 +19,7 @@ import numpy as np
 from _support import ROOT, run_cli
 
 N_TRIALS = 8
-ARGS = [f"campaign.n_trials={N_TRIALS}", "campaign.progress=false"]
+ARGS = ["experiment=finger", f"campaign.n_trials={N_TRIALS}", "campaign.progress=false"]
 
 
 def _ledger_len(run: Path) -> int:

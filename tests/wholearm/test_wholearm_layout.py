@@ -15,14 +15,14 @@ from ilcframe.sim.wholearm_rig import WholeArmRig
 
 # plain dicts (not struct-mode DictConfigs) so a test can add unknown keys
 _CONFIGS = {
-    "rig": OmegaConf.to_container(compose_config(["+rig=two_finger"])["rig"]),
-    "object": OmegaConf.to_container(compose_config(["+object=asym_hexagon"])["object"]),
+    "rig": OmegaConf.to_container(compose_config(["experiment=finger", "+rig=two_finger"])["rig"]),
+    "object": OmegaConf.to_container(compose_config(["experiment=finger", "+object=asym_hexagon"])["object"]),
 }
 
 
 def test_hydra_composes_rig_and_object_groups():
     for obj_name in ("asym_hexagon", "regular_hexagon"):
-        cfg = compose_config(["+rig=two_finger", f"+object={obj_name}"])
+        cfg = compose_config(["experiment=finger", "+rig=two_finger", f"+object={obj_name}"])
         rig, obj = rig_layout(cfg.rig), object_layout(cfg.object)
         assert obj.name == obj_name
         assert rig.name == "two_finger"
