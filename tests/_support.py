@@ -26,3 +26,72 @@ def run_cli(args: list[str], cwd: Path, timeout: float = 120, **kw) -> subproces
     env = {**os.environ, "MPLBACKEND": "Agg"}
     return subprocess.run([sys.executable, "-m", "ilcframe", *args], cwd=cwd, capture_output=True, text=True,
                           timeout=timeout, env=env, **kw)
+
+
+def _ledger_len(run: Path) -> int:
+    try:
+        return (run / "ledger.jsonl").read_text().count("\n")
+    except OSError:
+        return 0
+
+
+def _spawn(args: list[str]) -> subprocess.Popen:
+    env = {**os.environ, "MPLBACKEND": "Agg"}
+    return subprocess.Popen([sys.executable, "-m", "ilcframe", *args], cwd=ROOT, env=env,
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+
+
+def _kill_after_progress(proc: subprocess.Popen, run: Path, rng, max_delay_s: float) -> bool:
+    """Wait until one more trial commits, then a random delay inside the next one, then SIGKILL.
+
+    Returns False if the campaign finished first."""
+    import signal
+    import time
+
+    start = _ledger_len(run)
+    deadline = time.monotonic() + 60
+    while _ledger_len(run) <= start and proc.poll() is None and time.monotonic() < deadline:
+        time.sleep(0.002)
+    time.sleep(rng.uniform(0.0, max_delay_s))
+    if proc.poll() is not None:
+        return False
+    proc.send_signal(signal.SIGKILL)
+    proc.wait()
+    return True
+
+
+def kill_and_resume(run: Path, args: list[str], rng, max_delay_s: float) -> int:
+    """Start ``python -m ilcframe ARGS`` in ``run``, SIGKILL it at seeded random moments and resume it each time
+    (``resume=<run>``) until it finishes. Returns the number of kills; asserts the final process succeeded."""
+    kills = 0
+    proc = _spawn([f"hydra.run.dir={run}", *args])
+    while _kill_after_progress(proc, run, rng, max_delay_s):
+        kills += 1
+        proc = _spawn([f"resume={run}", "campaign.progress=false"])
+    assert proc.returncode == 0
+    return kills
+
+
+def ledger_entries(run: Path) -> list[dict]:
+    import json
+
+    return [json.loads(x) for x in (run / "ledger.jsonl").read_text().splitlines()]
+
+
+def assert_runs_identical(a: Path, b: Path, n_trials: int) -> None:
+    """Ledger metrics and statuses, every MCAP log's sha256 and every memory step's arrays equal, bit for bit."""
+    import numpy as np
+
+    ea_all, eb_all = ledger_entries(a), ledger_entries(b)
+    assert [e["k"] for e in eb_all] == list(range(1, n_trials + 1))
+    for ea, eb in zip(ea_all, eb_all, strict=True):
+        assert ea["metrics"] == eb["metrics"]  # floats compared exactly
+        assert ea["log_sha256"] == eb["log_sha256"]
+        assert ea["status"] == eb["status"]
+    for k in range(n_trials + 1):
+        za = np.load(a / "memory" / f"{k:06d}" / "memory.npz")
+        zb = np.load(b / "memory" / f"{k:06d}" / "memory.npz")
+        assert za.files == zb.files
+        for name in za.files:
+            assert za[name].tobytes() == zb[name].tobytes(), (k, name)
+    assert not list((b / "logs").glob("*.partial"))

@@ -8,16 +8,8 @@ every memory step (all learner state: both feedforwards, the secant's points, th
 
 from __future__ import annotations
 
-import json
-import os
-import signal
-import subprocess
-import sys
-import time
-from pathlib import Path
-
 import numpy as np
-from _support import ROOT, run_cli
+from _support import ROOT, assert_runs_identical, kill_and_resume, run_cli
 
 N_TRIALS = 5
 ARGS = [
@@ -31,67 +23,11 @@ ARGS = [
 ]
 
 
-def _ledger_len(run: Path) -> int:
-    try:
-        return (run / "ledger.jsonl").read_text().count("\n")
-    except OSError:
-        return 0
-
-
-def _spawn(args: list[str]) -> subprocess.Popen:
-    env = {**os.environ, "MPLBACKEND": "Agg"}
-    return subprocess.Popen(
-        [sys.executable, "-m", "ilcframe", *args],
-        cwd=ROOT,
-        env=env,
-        stdout=subprocess.DEVNULL,
-        stderr=subprocess.DEVNULL,
-    )
-
-
-def _kill_after_progress(proc: subprocess.Popen, run: Path, rng: np.random.Generator) -> bool:
-    """Wait for one more committed trial, then a random delay inside the next one, then SIGKILL."""
-    start = _ledger_len(run)
-    deadline = time.monotonic() + 60
-    while _ledger_len(run) <= start and proc.poll() is None and time.monotonic() < deadline:
-        time.sleep(0.002)
-    time.sleep(rng.uniform(0.0, 0.25))
-    if proc.poll() is not None:
-        return False
-    proc.send_signal(signal.SIGKILL)
-    proc.wait()
-    return True
-
-
-def _entries(run: Path) -> list[dict]:
-    return [json.loads(x) for x in (run / "ledger.jsonl").read_text().splitlines()]
-
-
 def test_wholearm_sigkill_then_resume_is_bit_identical(tmp_path):
-    straight = tmp_path / "straight"
+    straight, killed = tmp_path / "straight", tmp_path / "killed"
     done = run_cli([f"hydra.run.dir={straight}", *ARGS], cwd=ROOT)
     assert done.returncode == 0, done.stderr
-
-    killed = tmp_path / "killed"
-    rng = np.random.default_rng(5)
-    kills = 0
-    proc = _spawn([f"hydra.run.dir={killed}", *ARGS])
-    while _kill_after_progress(proc, killed, rng):
-        kills += 1
-        proc = _spawn([f"resume={killed}", "campaign.progress=false"])
-    assert proc.returncode == 0
+    kills = kill_and_resume(killed, ARGS, np.random.default_rng(5), max_delay_s=0.25)
     assert kills >= 2, "the campaign finished before it could be killed twice"
-
-    a, b = _entries(straight), _entries(killed)
-    assert [e["k"] for e in b] == list(range(1, N_TRIALS + 1))
-    for ea, eb in zip(a, b, strict=True):
-        assert ea["metrics"] == eb["metrics"]
-        assert ea["log_sha256"] == eb["log_sha256"]
-        assert ea["status"] == eb["status"]
-    for k in range(N_TRIALS + 1):
-        za = np.load(straight / "memory" / f"{k:06d}" / "memory.npz")
-        zb = np.load(killed / "memory" / f"{k:06d}" / "memory.npz")
-        assert za.files == zb.files and "tau_T_prev" in za.files
-        for name in za.files:
-            assert za[name].tobytes() == zb[name].tobytes(), (k, name)
-    assert not list((killed / "logs").glob("*.partial"))
+    assert_runs_identical(straight, killed, N_TRIALS)
+    assert "tau_T_prev" in np.load(straight / "memory" / f"{N_TRIALS:06d}" / "memory.npz").files
