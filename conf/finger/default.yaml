@@ -4,7 +4,8 @@
 # Tendon order: FDP, FDS, EC, EI, RI, UI, LU. Joint order: MCP, PIP, DIP.
 link_lengths_m: [0.0508, 0.0254, 0.01905]   # proximal, middle, distal phalanx (ACC 2011)
 masses_kg: [0.05, 0.04, 0.03]                # point masses at the distal end of each link; no gravity
-damping_nms_per_rad: [0.005, 0.003, 0.002]   # assumed viscous joint damping b
+damping_nms_per_rad: [0.0015, 0.0009, 0.0006] # assumed viscous joint damping b: 0.3 x the data note's guess
+                                             # (finger/data_note; why: docs/tendon_finger.md, "Joint damping")
 tau_s: 0.04                                  # tendon-tension activation time constant
 sigma: 0.1                                   # Brownian noise on the tensions, N/sqrt(s)
 u_min_n: [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0] # tendons only pull

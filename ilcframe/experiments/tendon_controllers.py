@@ -50,6 +50,16 @@ class TapController(Protocol):
     def policy(self, rng: np.random.Generator) -> Policy: ...
 
 
+def settings_from(cfg: Any, cls: type, **fixed: Any) -> Any:
+    """The solver settings ``cls`` (a dataclass) from the same-named fields of the controller config ``cfg``, with
+    ``fixed`` on top; a ValueError of ``cls``'s own checks becomes a ConfigError on ``controller``."""
+    given = {f.name: getattr(cfg, f.name) for f in dataclasses.fields(cls) if hasattr(cfg, f.name)}
+    try:
+        return cls(**{**given, **fixed})
+    except ValueError as e:
+        raise ConfigError("controller", str(e)) from None
+
+
 # ----------------------------------------------------------------------------------------------------------- iLQG
 @dataclass(frozen=True)
 class IlqgTapConfig(CostConfig):
@@ -81,9 +91,7 @@ class IlqgTap:
         if self.solution is None:
             t0 = time.perf_counter()
             N = self.task.n_steps(self.dt)
-            settings = IlqgSettings(
-                max_iter=self.cfg.max_iter, tol_rel=self.cfg.tol_rel, accept_ratio=self.cfg.accept_ratio
-            )
+            settings = settings_from(self.cfg, IlqgSettings)
             self.solution = ilqg(
                 DiscreteFinger(self.finger, self.dt), self.cost, self.task.x0, np.zeros((N, 7)), settings
             )
@@ -127,19 +135,8 @@ class MppiTap:
         self.cfg, self.finger, self.task = cfg, finger, task
         self.name, self.dt = "mppi", cfg.dt
         self.cost = make_cost(cfg, task)
-        try:
-            settings = MppiSettings(
-                horizon=cfg.horizon,
-                n_samples=cfg.n_samples,
-                noise_std=cfg.noise_std,
-                noise_correlation=cfg.noise_correlation,
-                step_size=cfg.step_size,
-                iterations=cfg.iterations,
-                warmup_iterations=0,
-                rollout_dtype=cfg.rollout_dtype,
-            )
-        except ValueError as e:
-            raise ConfigError("controller", str(e)) from None
+        # the warm-up runs in prepare() (once, fixed seed), not at each trial's first command
+        settings = settings_from(cfg, MppiSettings, warmup_iterations=0)
         self.mppi = Mppi(DiscreteFinger(finger, self.dt), self.cost, settings)
         self.U_init: np.ndarray | None = None
         self.prepare_wall_s = 0.0
@@ -189,20 +186,7 @@ class FbsdeTap:
         self.cfg, self.finger, self.task = cfg, finger, task
         self.name, self.dt = "fbsde", cfg.dt
         self.cost = make_cost(cfg, task)
-        try:
-            self.settings = FbsdeSettings(
-                hidden=cfg.hidden,
-                layers=cfg.layers,
-                iterations=cfg.iterations,
-                learning_rate=cfg.learning_rate,
-                batch_size=cfg.batch_size,
-                grad_weight=cfg.grad_weight,
-                terminal_weight=cfg.terminal_weight,
-                torch_threads=cfg.torch_threads,
-                dtype=cfg.dtype,
-            )
-        except ValueError as e:
-            raise ConfigError("controller", str(e)) from None
+        self.settings = settings_from(cfg, FbsdeSettings)
         self.net: FbsdePolicy | None = None
         self.prepare_wall_s = 0.0
         self.from_cache = False

@@ -23,6 +23,9 @@ def check(cond: bool, key: str, problem: str, allowed: str | None = None) -> Non
 
 TENDONS = ("FDP", "FDS", "EC", "EI", "RI", "UI", "LU")
 JOINTS = ("MCP", "PIP", "DIP")
+#: data/index_finger.md's assumed joint damping, N·m·s/rad, and the default (0.3 x that; docs/tendon_finger.md)
+DATA_NOTE_DAMPING_NMS_PER_RAD = (0.005, 0.003, 0.002)
+DAMPING_NMS_PER_RAD = (0.0015, 0.0009, 0.0006)
 
 # ACC 2011 moment arms at theta = 0, mm (rows MCP, PIP, DIP; columns in TENDONS order; + = flexion).
 ACC2011_ARMS_MM = [
@@ -70,8 +73,10 @@ class FingerParams:
 
     link_lengths_m: list[float] = field(default_factory=lambda: [0.0508, 0.0254, 0.01905])
     masses_kg: list[float] = field(default_factory=lambda: [0.05, 0.04, 0.03])
-    #: **assumed** viscous joint damping b (diagonal), N·m·s/rad; thetaddot = I^-1 (T - h - b thetadot)
-    damping_nms_per_rad: list[float] = field(default_factory=lambda: [0.005, 0.003, 0.002])
+    #: **assumed** viscous joint damping b (diagonal), N·m·s/rad; thetaddot = I^-1 (T - h - b thetadot).
+    #: 0.3 x the data note's first guess (0.005, 0.003, 0.002), the largest scale at which the paper's hand-tuned
+    #: MPPI weights can reach the tap's target at all (docs/tendon_finger.md, "Joint damping")
+    damping_nms_per_rad: list[float] = field(default_factory=lambda: list(DAMPING_NMS_PER_RAD))
     #: tendon-tension activation time constant tau, s
     tau_s: float = 0.04
     #: Brownian noise intensity on the tendon tensions, N/sqrt(s) (dF = ... dt + sigma dw)

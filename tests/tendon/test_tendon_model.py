@@ -20,7 +20,7 @@ from scipy.integrate import solve_ivp
 from ilcframe.errors import ConfigError
 from ilcframe.experiments.base import typed_section
 from ilcframe.models.tendon_finger import TendonFinger
-from ilcframe.models.tendon_params import FingerParams
+from ilcframe.models.tendon_params import DAMPING_NMS_PER_RAD, DATA_NOTE_DAMPING_NMS_PER_RAD, FingerParams
 
 ROOT = Path(__file__).resolve().parents[2]
 THETA0 = np.array([5 * np.pi / 6, np.pi / 2, np.pi / 10])
@@ -90,7 +90,7 @@ def test_coriolis_equals_christoffel_form_of_the_lagrangian(theta, dtheta):
     np.testing.assert_allclose(h, ref, rtol=0, atol=1e-7 * scale + 1e-18)
 
 
-@pytest.mark.parametrize("damping", [[0.0, 0.0, 0.0], [0.005, 0.003, 0.002]])
+@pytest.mark.parametrize("damping", [[0.0, 0.0, 0.0], list(DAMPING_NMS_PER_RAD), list(DATA_NOTE_DAMPING_NMS_PER_RAD)])
 def test_energy_balance_of_the_unforced_damped_chain(damping):
     """E(t) + int_0^t thetadot^T b thetadot = E(0) for F = u = 0 (solve_ivp Radau, rtol 1e-10)."""
     m = TendonFinger(FingerParams(damping_nms_per_rad=damping))
@@ -105,8 +105,9 @@ def test_energy_balance_of_the_unforced_damped_chain(damping):
     E = m.kinetic_energy(sol.y[:13].T)
     balance = E + sol.y[13]
     np.testing.assert_allclose(balance, E[0], rtol=1e-7)
-    if b.any():
-        assert E[-1] < 1e-3 * E[0]  # the damping really dissipates
+    if b.any():  # the damping really dissipates: at half the rate of the slowest mode of I^-1 b at theta_0
+        slowest = np.linalg.eigvals(np.linalg.solve(m.inertia(THETA0), np.diag(b))).real.min()
+        assert E[-1] < np.exp(-slowest * 0.3) * E[0]
 
 
 def _fd(fn, z, eps=1e-6):

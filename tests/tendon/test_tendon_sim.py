@@ -7,28 +7,36 @@ import pytest
 
 from ilcframe.errors import DivergenceError
 from ilcframe.models.tendon_finger import TendonFinger
-from ilcframe.models.tendon_params import FingerParams
+from ilcframe.models.tendon_params import DAMPING_NMS_PER_RAD, DATA_NOTE_DAMPING_NMS_PER_RAD, FingerParams
 from ilcframe.sim.tendon_sim import em_step, simulate
 
 THETA0 = np.array([5 * np.pi / 6, np.pi / 2, np.pi / 10])
 X0 = np.concatenate([THETA0, np.zeros(10)])
 
 
-def test_explicit_euler_diverges_but_the_semi_implicit_step_is_stable_at_dt_001():
-    """data/index_finger.md: explicit Euler at dt = 0.01 s blows up within a few steps (I/b ~ 1.5 ms)."""
-    m = TendonFinger()
+@pytest.mark.parametrize("damping", [DATA_NOTE_DAMPING_NMS_PER_RAD, DAMPING_NMS_PER_RAD])
+def test_explicit_euler_diverges_but_the_semi_implicit_step_is_stable_at_dt_001(damping):
+    """data/index_finger.md: explicit Euler at dt = 0.01 s blows up within a few steps (I/b ~ 1.5 ms).
+
+    That holds for the data note's damping. The default (0.3 x that) puts the fastest velocity mode at
+    dt * 200 /s ~ 2.005, on the edge of explicit Euler's stability interval; the semi-implicit step is stable for both.
+    """
+    m = TendonFinger(FingerParams(damping_nms_per_rad=list(damping)))
+    rates = np.linalg.eigvals(np.linalg.solve(m.inertia(THETA0), np.diag(damping))).real
     x = np.concatenate([THETA0, [1.0, 1.0, 1.0], np.zeros(7)])
-    xe = x.copy()
-    with np.errstate(all="ignore"):
-        for _ in range(10):
-            xe = xe + 0.01 * m.f(xe, np.zeros(7))
-    assert not np.all(np.isfinite(xe)) or np.abs(xe[3:6]).max() > 1e3
+    if damping == DATA_NOTE_DAMPING_NMS_PER_RAD:
+        assert 0.01 * rates.max() > 6
+        xe = x.copy()
+        with np.errstate(all="ignore"):
+            for _ in range(10):
+                xe = xe + 0.01 * m.f(xe, np.zeros(7))
+        assert not np.all(np.isfinite(xe)) or np.abs(xe[3:6]).max() > 1e3
     E = [m.kinetic_energy(x)]
     for _ in range(42):
         x = m.step(x, np.zeros(7), 0.01)
         E.append(m.kinetic_energy(x))
     assert np.all(np.diff(E) <= 1e-15)  # unforced: the implicit damping only dissipates
-    assert E[-1] < 1e-3 * E[0]  # slowest velocity mode ~ -11 /s: exp(-2 * 11 * 0.42) ~ 1e-4
+    assert E[-1] < np.exp(-rates.min() * 0.42) * E[0]  # at least half the slowest mode's energy decay
 
 
 def test_whole_task_is_stable_under_random_tendon_commands():
@@ -38,7 +46,7 @@ def test_whole_task_is_stable_under_random_tendon_commands():
     levels = rng.uniform(0, 5, (6, 4096, 7))
     res = simulate(m, np.tile(X0, (4096, 1)), lambda t, x: levels[min(int(t / 0.07), 5)], 42, 0.01, rng)
     assert np.all(np.isfinite(res.X))
-    assert np.abs(res.X[..., 3:6]).max() < 200  # rad/s; steady rate ~ T/b ~ 0.1 N m / 2e-3
+    assert np.abs(res.X[..., 3:6]).max() < 500  # rad/s; steady rate ~ T/b ~ 0.1 N m / 6e-4
     assert res.X.shape == (43, 4096, 13) and res.U.shape == (42, 4096, 7)
 
 

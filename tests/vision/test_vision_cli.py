@@ -22,6 +22,19 @@ AWAY = (np.deg2rad(170), np.deg2rad(10))  # fingers lying outward
 POSES = np.array([[0.0, 0.1, 0.5], [-0.08, 0.06, -2.9], [0.09, 0.16, 2.0], [0.03, 0.12, -1.0]])
 
 
+def calibrate(images, out, *extra: str) -> int:
+    """``calibrate`` on a folder of 9x6 / 25 mm board views; its exit code."""
+    return main(
+        ["calibrate", "--images", str(images), "--pattern", "9x6", "--square", "0.025", "--out", str(out), *extra]
+    )
+
+
+def estimate(cam, files, out, *extra: str) -> int:
+    """``estimate`` on the lab folder's frames with its markers file; its exit code."""
+    args = ["--camera", str(cam), "--markers", str(files / "markers.yaml"), "--frames", str(files / "frames")]
+    return main(["estimate", *args, "--out", str(out), *extra])
+
+
 @pytest.fixture(scope="module")
 def files(tmp_path_factory):
     """A folder of 12 checkerboard views (9x6, 25 mm), a reference view (30 mm board on the plate) and frames."""
@@ -57,39 +70,18 @@ def files(tmp_path_factory):
 
 def test_calibrate_then_estimate_from_files(files, tmp_path):
     cam = tmp_path / "camera.yaml"
-    rc = main(
-        [
-            "calibrate",
-            "--images",
-            str(files / "boards"),
-            "--pattern",
-            "9x6",
-            "--square",
-            "0.025",
-            "--out",
-            str(cam),
-            "--reference",
-            str(files / "reference.png"),
-            "--origin=-0.12,0.0",
-            "--reference-square",
-            "0.03",
-        ]
+    rc = calibrate(
+        files / "boards",
+        cam,
+        "--reference",
+        str(files / "reference.png"),
+        "--origin=-0.12,0.0",
+        "--reference-square",
+        "0.03",
     )
     assert rc == 0 and "plate_pose" in cam.read_text()
     out = tmp_path / "poses.csv"
-    rc = main(
-        [
-            "estimate",
-            "--camera",
-            str(cam),
-            "--markers",
-            str(files / "markers.yaml"),
-            "--frames",
-            str(files / "frames"),
-            "--out",
-            str(out),
-        ]
-    )
+    rc = estimate(cam, files, out)
     assert rc == 0
     rows = list(csv.DictReader(out.open()))
     assert [r["frame"] for r in rows] == [
@@ -113,53 +105,20 @@ def test_calibrate_then_estimate_from_files(files, tmp_path):
 
 def test_estimate_with_the_plate_from_a_reference_view(files, tmp_path):
     cam = tmp_path / "camera.yaml"
-    assert (
-        main(
-            ["calibrate", "--images", str(files / "boards"), "--pattern", "9x6", "--square", "0.025", "--out", str(cam)]
-        )
-        == 0
-    )
+    assert calibrate(files / "boards", cam) == 0
     out = tmp_path / "poses.csv"
     # without a plate pose in the camera file or a reference view the command says what to give
-    assert (
-        main(
-            [
-                "estimate",
-                "--camera",
-                str(cam),
-                "--markers",
-                str(files / "markers.yaml"),
-                "--frames",
-                str(files / "frames"),
-                "--out",
-                str(out),
-            ]
-        )
-        == 2
-    )
-    assert (
-        main(
-            [
-                "estimate",
-                "--camera",
-                str(cam),
-                "--markers",
-                str(files / "markers.yaml"),
-                "--frames",
-                str(files / "frames"),
-                "--out",
-                str(out),
-                "--reference",
-                str(files / "reference.png"),
-                "--origin=-0.12,0.0",
-                "--pattern",
-                "9x6",
-                "--square",
-                "0.03",
-            ]
-        )
-        == 0
-    )
+    assert estimate(cam, files, out) == 2
+    reference = [
+        "--reference",
+        str(files / "reference.png"),
+        "--origin=-0.12,0.0",
+        "--pattern",
+        "9x6",
+        "--square",
+        "0.03",
+    ]
+    assert estimate(cam, files, out, *reference) == 0
     rows = list(csv.DictReader(out.open()))
     assert sum(r["valid"] == "1" for r in rows) == 4
 
@@ -167,60 +126,15 @@ def test_estimate_with_the_plate_from_a_reference_view(files, tmp_path):
 def test_bad_inputs_give_clear_errors(files, tmp_path, capsys):
     empty = tmp_path / "empty"
     empty.mkdir()
-    assert (
-        main(
-            [
-                "calibrate",
-                "--images",
-                str(empty),
-                "--pattern",
-                "9x6",
-                "--square",
-                "0.025",
-                "--out",
-                str(tmp_path / "c.yaml"),
-            ]
-        )
-        == 2
-    )
+    assert calibrate(empty, tmp_path / "c.yaml") == 2
     assert "holds no images" in capsys.readouterr().err
-    assert (
-        main(
-            [
-                "calibrate",
-                "--images",
-                str(files / "frames"),
-                "--pattern",
-                "9x6",
-                "--square",
-                "0.025",
-                "--out",
-                str(tmp_path / "c.yaml"),
-            ]
-        )
-        == 2
-    )
+    assert calibrate(files / "frames", tmp_path / "c.yaml") == 2
     assert "f6_broken.png: not a readable image" in capsys.readouterr().err
     plain = tmp_path / "plain"
     plain.mkdir()
     for i in range(6):
         cv2.imwrite(str(plain / f"p{i}.png"), np.full((480, 640), 200, np.uint8))
-    assert (
-        main(
-            [
-                "calibrate",
-                "--images",
-                str(plain),
-                "--pattern",
-                "9x6",
-                "--square",
-                "0.025",
-                "--out",
-                str(tmp_path / "c.yaml"),
-            ]
-        )
-        == 2
-    )
+    assert calibrate(plain, tmp_path / "c.yaml") == 2
     assert "only 0 of 6 views show the 9x6 checkerboard" in capsys.readouterr().err
     with pytest.raises(SystemExit):
         main(["calibrate", "--images", str(empty), "--pattern", "nine", "--square", "0.025", "--out", "x"])
