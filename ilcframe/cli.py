@@ -48,7 +48,12 @@ def _remove_if_empty_run(run_dir: Path) -> None:
         shutil.rmtree(run_dir, ignore_errors=True)
 
 
+_TASK_STARTED = False  # set once Hydra has composed a config and called hydra_task
+
+
 def hydra_task(cfg) -> int:
+    global _TASK_STARTED
+    _TASK_STARTED = True
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
@@ -122,5 +127,12 @@ def main(argv: list[str] | None = None) -> int:
 
     sys.argv = [sys.argv[0], *argv]
     wrapped = hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")(hydra_task)
-    wrapped()
+    try:
+        wrapped()
+    except SystemExit as e:
+        # Hydra reports a config it cannot compose (unknown experiment or group option, bad override syntax) and
+        # exits 1, which here means "diverged": that is bad input, exit 2
+        if e.code == 1 and not _TASK_STARTED:
+            sys.exit(2)
+        raise
     return 0

@@ -47,9 +47,14 @@ def test_bad_input_names_the_key_and_writes_nothing(tmp_path, override, key):
     assert not run.exists()  # no memory, no run dir left behind
 
 
-def test_unknown_experiment_lists_the_available_ones(tmp_path):
-    p = run_cli(["experiment=nope", f"hydra.run.dir={tmp_path / 'r'}"], cwd=ROOT)
-    assert p.returncode != 0 and "finger" in p.stderr and "Traceback" not in p.stderr
+@pytest.mark.parametrize(
+    ("args", "listed"),
+    [(["experiment=nope"], "finger"), (["experiment=tendon_tap_mppi", "finger=nope"], "data_note")],
+)
+def test_unknown_config_options_list_the_available_ones_and_exit_2(tmp_path, args, listed):
+    p = run_cli([*args, f"hydra.run.dir={tmp_path / 'r'}"], cwd=ROOT)
+    assert p.returncode == 2 and listed in p.stderr and "Traceback" not in p.stderr  # 2: bad input (1 = diverged)
+    assert not (tmp_path / "r").exists()
 
 
 def test_resume_errors_are_clear(tmp_path):
