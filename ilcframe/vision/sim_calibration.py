@@ -52,6 +52,12 @@ def calibrated_camera(cfg: CameraConfig) -> CalibratedCamera:
 _MEMO: dict[str, CalibratedCamera] = {}
 
 
+def _board_sensor(cfg: CameraConfig, truth: PinholeCamera, seed: int) -> Sensor:
+    """The camera's sensor model (blur, vignetting, gradient, noise) for rendering calibration boards."""
+    r = cfg.render
+    return Sensor(*truth.size, r.blur_sigma_px, r.vignetting, r.gradient, r.read_noise_dn, r.shot_noise_gain, seed)
+
+
 def _calibrate(cfg: CameraConfig) -> CalibratedCamera:
     truth = PinholeCamera.from_config(cfg)
     c = cfg.calibration
@@ -67,15 +73,7 @@ def _calibrate(cfg: CameraConfig) -> CalibratedCamera:
             )
         rms = np.nan
     else:
-        sensor = Sensor(
-            *truth.size,
-            cfg.render.blur_sigma_px,
-            cfg.render.vignetting,
-            cfg.render.gradient,
-            cfg.render.read_noise_dn,
-            cfg.render.shot_noise_gain,
-            c.seed,
-        )
+        sensor = _board_sensor(cfg, truth, c.seed)
         poses = sample_board_poses(truth, pattern, c.square_m, c.n_views, rng)
         views = [
             render_board(truth, cfg.render, R, t, pattern, c.square_m, rng, sensor, c.board_supersample)
@@ -90,15 +88,7 @@ def _calibrate(cfg: CameraConfig) -> CalibratedCamera:
     elif cam_file is not None and c.source == "file":
         R, t, ref_rms = cam_file.R, cam_file.t, np.nan
     else:
-        sensor = Sensor(
-            *truth.size,
-            cfg.render.blur_sigma_px,
-            cfg.render.vignetting,
-            cfg.render.gradient,
-            cfg.render.read_noise_dn,
-            cfg.render.shot_noise_gain,
-            c.seed + 1,
-        )
+        sensor = _board_sensor(cfg, truth, c.seed + 1)
         Rb, tb = reference_board_pose(truth, np.array(c.reference_origin_m))
         ref = render_board(truth, cfg.render, Rb, tb, pattern, c.reference_square_m, rng, sensor, c.board_supersample)
         R, t, ref_rms = plate_pose_from_view(ref, K, dist, pattern, c.reference_square_m, c.reference_origin_m)
