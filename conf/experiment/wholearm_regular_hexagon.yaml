@@ -2,8 +2,12 @@
 # Whole-arm manipulation of the regular hexagon learned over trials (SPEC §1, seed 001 Section V, Figs. 13-14): PD
 # feedback + PD-type ILC on the velocity-controlled finger (eqs. 6-7), optimisation-based ILC on the torque-controlled
 # finger (eqs. 8-9), the roles switching at the plan's control-mode switch, the object measured by the camera only.
-# Same rig, gains and mismatch as wholearm_asym_hexagon; a larger torque trust region. Trial 1 misses the goal: the
-# compliant velocity finger yields under the push and the hexagon slides instead of tilting (docs/wholearm_ilc.md).
+# Same rig and mismatch as wholearm_asym_hexagon. The tilt needs the guiding (right) finger to press ~1.2-1.4 N m and
+# the left one to push ~0.2 N m harder than the plan's trial-1 torque; with less push the hexagon slides flat along
+# the frictionless palm instead (a threshold: just below it the error is larger, so eq. 9's local secant walks away
+# from it). Hence, unlike the asymmetric campaign: a stiffer servo with ILC gains scaled with it (the paper gives no
+# gains for this task), a trial-2 torque beyond the tilt threshold, and a 1 s cost horizon so a torque is charged
+# with the tilt it loses later. Trial 1 misses the goal (no tilt, 13.4 deg off). docs/wholearm_ilc.md, "Measured".
 # Keys: ilcframe/experiments/wholearm_config.py (learner, controller, mismatch, trial, faults), wholearm.py
 # (reference); docs/wholearm_ilc.md.
 defaults:
@@ -24,11 +28,12 @@ campaign:
 planner:                        # conf/planner/default.yaml, with this campaign's trial torques:
   reference:                    # tau_j = releasing end + fraction_j * min(width, width_cap) into the range
     trial1_fraction: 0.25       # trial 1: a quarter into the range (on the real, heavier object: too weak)
-    trial2_fraction: 0.5        # trial 2: half way (eq. 9 needs two different torques)
+    trial2_fraction: 0.75       # trial 2: 0.3 N m harder than trial 1, past the real rig's tilt threshold (0.5, i.e.
+                                # 0.15 N m, stays below it: the first secant then points to the sliding branch)
 
 controller:                     # eq. 6 feedback of the velocity-controlled finger on the trial rig
-  kP_Nm_per_rad: 3.0            # compliant: the paper's point is that feedback alone cannot be made stiff enough;
-  kD_Nms_per_rad: 0.12          # with kLP = 0.5 the PD-type ILC removes ~17 % of a static error per trial
+  kP_Nm_per_rad: 50.0           # half the rig config's servo; still lags 0.8 deg in trial 1 (3 N m/rad as in the
+  kD_Nms_per_rad: 2.0           # asymmetric campaign needs ~0.4 rad of lag or learned feedforward for the 1.2 N m)
 
 reference:
   kind: plan                    # plan (the contact-state planner) | push (a planner-free slide along the palm)
@@ -51,14 +56,15 @@ reference:
     switch_hold_s: 0.25
 
 learner:
-  kLP: 0.5                      # paper (N m/rad)
-  kLD: 1.0                      # paper (N m/rad)
+  kLP: 8.0                      # N m/rad: kLP/kP = 0.16 and kLD/kLP = 2 as the paper's asymmetric gains on the
+  kLD: 16.0                     # asymmetric campaign's servo (0.5, 1.0 on kP = 3): the same ~16 % per trial
   velocity_q_filter:
     cutoff_hz: null             # eq. 7 has no Q-filter
     order: 2
   kLT: 0.13                     # paper
   eps_J: 1.0e-3
-  cost_horizon_s: 0.0           # 0: eq. 8's one-step cost (the paper); > 0: averaged over the next H seconds
+  cost_horizon_s: 1.0           # J(t) averaged over [t, t + 1 s): the push at the tilt onset decides the orientation
+                                # error for the rest of the trial (0, eq. 8: back to sliding from trial 10 on)
   W_diag: [1.0, 1.0, 2.5e-3]    # 1/m^2, 1/m^2, 1/rad^2: 1 rad weighs like 5 cm
   torque_q_filter:
     cutoff_hz: 2.0              # zero-phase Q of eq. 9
