@@ -1,12 +1,14 @@
 """``python -m ilcframe.bench tendon``: wall time of the full 128-trial taps per controller, MPPI throughput.
 
-Each experiment (default: the paper-settings configs ``tendon_tap_{ilqg,mppi,fbsde}``) runs as a real campaign
+Each experiment (default: the paper-settings configs ``tendon_tap_{ilqg,mppi,fbsde}`` with their 128 trials, and
+``tendon_tap_ilc`` with its 20) runs as a real campaign
 through the trial manager into ``--run-root`` (MCAP logs, ledger, memory: the run dirs the notebook
 ``analysis/tendon_finger.ipynb`` reads), and is timed end to end. One JSON line per experiment: wall time (and the
 FBSDE's training time), the target and the paper's time, per-joint terminal statistics and the success rate.
 A last line gives MPPI's rollout throughput (sample-steps per second) measured on its own.
 
-Options: --experiments a,b,c   --n-trials 128   --fbsde-iterations N   --run-root trials/bench_tendon
+Options: --experiments a,b,c   --n-trials N (default: each config's own)   --fbsde-iterations N
+         --run-root trials/bench_tendon
          --override key=value (repeatable, applied to every experiment)   --mppi-only-throughput
 """
 
@@ -22,7 +24,7 @@ import numpy as np
 
 from ilcframe.bench._util import emit
 
-DEFAULT = ("tendon_tap_ilqg", "tendon_tap_mppi", "tendon_tap_fbsde")
+DEFAULT = ("tendon_tap_ilqg", "tendon_tap_mppi", "tendon_tap_fbsde", "tendon_tap_ilc")
 CONF_DIR = Path(os.environ.get("ILCFRAME_CONF", Path(__file__).resolve().parents[2] / "conf"))
 
 
@@ -94,7 +96,7 @@ def main(argv: list[str]) -> None:
 
     ap = argparse.ArgumentParser(prog="python -m ilcframe.bench tendon")
     ap.add_argument("--experiments", default=",".join(DEFAULT))
-    ap.add_argument("--n-trials", type=int, default=128)
+    ap.add_argument("--n-trials", type=int, default=None)
     ap.add_argument("--fbsde-iterations", type=int, default=None)
     ap.add_argument("--run-root", default="trials/bench_tendon")
     ap.add_argument("--override", action="append", default=[])
@@ -102,7 +104,9 @@ def main(argv: list[str]) -> None:
     args = ap.parse_args(argv)
     if not args.mppi_only_throughput:
         for name in [e for e in args.experiments.split(",") if e]:
-            ov = [f"campaign.n_trials={args.n_trials}", "campaign.progress=false", *args.override]
+            ov = ["campaign.progress=false", *args.override]
+            if args.n_trials is not None:
+                ov.insert(0, f"campaign.n_trials={args.n_trials}")
             if args.fbsde_iterations is not None and "fbsde" in name:
                 ov.append(f"controller.iterations={args.fbsde_iterations}")
             r = run_campaign(name, ov, Path(args.run_root))
@@ -111,7 +115,7 @@ def main(argv: list[str]) -> None:
             emit(
                 "tendon",
                 **r,
-                n_trials=args.n_trials,
+                n_trials=int(r["summary"]["n_trials"]),
                 target_s=TARGET_WALL_S[base],
                 target_met=bool(timed is not None and timed <= TARGET_WALL_S[base]),
                 paper_wall_s=PAPER_WALL_S[base],
