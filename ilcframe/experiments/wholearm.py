@@ -48,7 +48,7 @@ from ilcframe.signals import TrialRecord
 from ilcframe.vision.config import camera_config, marker_config
 from ilcframe.vision.scene import MarkerLayout
 
-EXPERIMENT_NAMES = ("wholearm_asym_hexagon", "wholearm_regular_hexagon")
+EXPERIMENT_NAMES = ("wholearm_asym_hexagon", "wholearm_regular_hexagon", "wholearm_regular_hexagon_roll")
 
 
 @dataclass(frozen=True)

@@ -33,6 +33,8 @@ MODES = ("quasi_static", "dynamic", "caging")
 MODE_INDEX = {name: i for i, name in enumerate(MODES)}
 QUASI_STATIC, DYNAMIC, CAGING = 0, 1, 2
 _DTYPES = {"velocity_finger": np.int64, "mode": np.int64, "constant_torque": bool}
+#: a torque range whose ends cross by at most this is a single point (the LP's ends agree to ~1e-15 N m there)
+RANGE_ROUNDING_NM = 1e-9
 
 
 def runs(values: np.ndarray) -> list[slice]:
@@ -96,9 +98,16 @@ class Reference:
         if not np.isin(self.mode, range(len(MODES))).all():
             raise PlanMismatchError(f"reference mode must index {MODES} at every sample")
         both = np.isfinite(self.tau_lo) & np.isfinite(self.tau_hi)
-        if np.any(self.tau_lo[both] > self.tau_hi[both]):
-            i = int(np.flatnonzero(both & (self.tau_lo > self.tau_hi))[0])
+        crossed = both & (self.tau_lo > self.tau_hi)
+        if np.any(self.tau_lo[crossed] - self.tau_hi[crossed] > RANGE_ROUNDING_NM):
+            i = int(np.flatnonzero(crossed & (self.tau_lo - self.tau_hi > RANGE_ROUNDING_NM))[0])
             raise PlanMismatchError(f"reference torque range has tau_lo > tau_hi at t = {self.t[i]:.3f} s")
+        if crossed.any():  # a point range whose ends the LP returned in the wrong order by round-off: the point
+            mid = 0.5 * (self.tau_lo[crossed] + self.tau_hi[crossed])
+            lo, hi = self.tau_lo.copy(), self.tau_hi.copy()
+            lo[crossed], hi[crossed] = mid, mid
+            object.__setattr__(self, "tau_lo", lo)
+            object.__setattr__(self, "tau_hi", hi)
         for s in true_runs(self.constant_torque):
             for name in ("tau_T_first", "tau_T_second"):
                 seg = np.asarray(getattr(self, name))[s]

@@ -261,3 +261,13 @@ def test_trust_region_clips_the_step(make_reference):
             assert np.max(step) > bound
         else:
             np.testing.assert_allclose(step[:-1], bound, rtol=1e-12)
+
+
+def test_a_point_range_crossed_by_round_off_is_the_point_and_a_real_crossing_is_refused(make_reference):
+    lo, hi = np.zeros(60), np.ones(60)
+    lo[10], hi[10] = 0.5 + 1.8e-15, 0.5  # what the LP returns for a single-point range (the roll plan, 4.33 s)
+    ref = make_reference(lo=lo, hi=hi)
+    assert ref.tau_lo[10] == ref.tau_hi[10] == pytest.approx(0.5, abs=1e-15)
+    lo[10] = 0.5 + 1e-6
+    with pytest.raises(PlanMismatchError, match=r"tau_lo > tau_hi at t = 0\.100 s"):
+        make_reference(lo=lo, hi=hi)
