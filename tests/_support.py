@@ -7,6 +7,7 @@ import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
@@ -19,6 +20,23 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 def compose_config(overrides: list[str] | None = None, return_hydra_config: bool = False) -> DictConfig:
     with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
         return compose("config", overrides=list(overrides or []), return_hydra_config=return_hydra_config)
+
+
+def run_trials(overrides: list[str], n_trials: int, seed: int = 0) -> dict[str, np.ndarray]:
+    """Trials 1..n_trials of the composed experiment, in process (build, run_trial, learner.update, as the trial
+    manager does, without the run dir): per-trial metrics as arrays (n_trials,). Every trial must succeed."""
+    from ilcframe.experiments.base import build_experiment
+    from ilcframe.runner.seeding import trial_rng
+
+    exp = build_experiment(compose_config(overrides))
+    memory = exp.learner.initial()
+    metrics = []
+    for k in range(1, n_trials + 1):
+        rec = exp.run_trial(memory, k, trial_rng(seed, k))
+        assert rec.status == "ok", f"trial {k}: {rec.info}"
+        metrics.append(rec.metrics)
+        memory = exp.learner.update(memory, rec, k)
+    return {key: np.array([m[key] for m in metrics]) for key in metrics[0]}
 
 
 def run_cli(args: list[str], cwd: Path, timeout: float = 120, **kw) -> subprocess.CompletedProcess:

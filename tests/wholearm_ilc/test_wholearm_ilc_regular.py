@@ -10,10 +10,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _support import compose_config
-
-from ilcframe.experiments.base import build_experiment
-from ilcframe.runner.seeding import trial_rng
+from _support import run_trials
 
 N_TRIALS = 12
 
@@ -21,18 +18,8 @@ N_TRIALS = 12
 @pytest.fixture(scope="module")
 def campaign(tmp_path_factory):
     cache = tmp_path_factory.mktemp("plans")
-    cfg = compose_config(
-        ["experiment=wholearm_regular_hexagon", "campaign.progress=false", f"reference.plan.cache_dir={cache}"]
-    )
-    exp = build_experiment(cfg)
-    memory = exp.learner.initial()
-    metrics = []
-    for k in range(1, N_TRIALS + 1):
-        rec = exp.run_trial(memory, k, trial_rng(0, k))
-        assert rec.status == "ok", f"trial {k}: {rec.info}"
-        metrics.append(rec.metrics)
-        memory = exp.learner.update(memory, rec, k)
-    return {key: np.array([m[key] for m in metrics]) for key in metrics[0]}
+    overrides = ["experiment=wholearm_regular_hexagon", "campaign.progress=false", f"reference.plan.cache_dir={cache}"]
+    return run_trials(overrides, N_TRIALS)
 
 
 def test_open_loop_slides_instead_of_tilting(campaign):
