@@ -22,6 +22,17 @@ def compose_config(overrides: list[str] | None = None, return_hydra_config: bool
         return compose("config", overrides=list(overrides or []), return_hydra_config=return_hydra_config)
 
 
+def simulate_state_space(A, B, C, u):
+    """Outputs y(0..len(u)-1) of x' = A x + B u, y = C x from x(0) = 0, time-first: a plain loop, independent of
+    ilcframe's lifted matrices (the reference the learning-law tests check them against)."""
+    x = np.zeros(A.shape[0])
+    ys = []
+    for t in range(u.shape[0]):
+        ys.append(C @ x)
+        x = A @ x + B @ u[t]
+    return np.array(ys)
+
+
 def run_trials(overrides: list[str], n_trials: int, seed: int = 0) -> dict[str, np.ndarray]:
     """Trials 1..n_trials of the composed experiment, in process (build, run_trial, learner.update, as the trial
     manager does, without the run dir): per-trial metrics as arrays (n_trials,). Every trial must succeed."""

@@ -115,17 +115,13 @@ class IlqgTap:
 
 # ----------------------------------------------------------------------------------------------------------- MPPI
 @dataclass(frozen=True)
-class MppiTapConfig(CostConfig):
+class MppiTapConfig(CostConfig, MppiSettings):
+    """The cost, MPPI's own settings (:class:`~ilcframe.control.mppi.MppiSettings`, checked when the controller is
+    built) and the warm-up from the known start state."""
+
     name: str = "mppi"
-    horizon: int = 20
-    n_samples: int = 2000
-    noise_std: float = 0.3
-    noise_correlation: float = 0.9
-    step_size: float = 1.0
-    iterations: int = 1
     warmup_iterations: int = 100
     warmup_seed: int = 0
-    rollout_dtype: str = "float32"
 
 
 class MppiTap:

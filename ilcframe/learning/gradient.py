@@ -56,6 +56,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 
@@ -203,38 +204,10 @@ def gradient_step_info(
     )
 
 
-def gradient_step(
-    tau_k: np.ndarray,
-    tau_km1: np.ndarray,
-    tau_1: np.ndarray,
-    J_k: np.ndarray,
-    J_km1: np.ndarray,
-    J_1: np.ndarray,
-    kLT: float,
-    eps_J: float,
-    qfilter: Callable[[np.ndarray], np.ndarray] | None = None,
-    range_rule: RangeRule | None = None,
-    *,
-    smoothing: str = "trapezoidal",
-    eps_tau: float = 1e-12,
-    rel_floor: float = 1e-6,
-) -> np.ndarray:
-    """tau_{k+1} by eq. 9 (see :func:`gradient_step_info` for the arguments); the shape of tau_k."""
-    return gradient_step_info(
-        tau_k,
-        tau_km1,
-        tau_1,
-        J_k,
-        J_km1,
-        J_1,
-        kLT,
-        eps_J,
-        qfilter,
-        range_rule,
-        smoothing=smoothing,
-        eps_tau=eps_tau,
-        rel_floor=rel_floor,
-    ).tau_next
+def gradient_step(*args: Any, **kwargs: Any) -> np.ndarray:
+    """tau_{k+1} by eq. 9: the ``tau_next`` of :func:`gradient_step_info`, which takes the same arguments; the shape
+    of tau_k."""
+    return gradient_step_info(*args, **kwargs).tau_next
 
 
 # ---------------------------------------------------------------------------------------------- range rules

@@ -9,17 +9,14 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _support import CONF
-from omegaconf import OmegaConf
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm, solve_continuous_are, solve_continuous_lyapunov
 
-from ilcframe.control.hand_reference import hand_references
 from ilcframe.control.hand_signal import UniformSignal
 from ilcframe.control.lq import brunovsky, solve_tracking, spec_q, spec_weights
 from ilcframe.control.lq_qp import solve_tracking_qp
 from ilcframe.experiments.hand_compare import convergence_times, overshoot, run_controller
-from ilcframe.experiments.hand_config import load_controller, load_hand
+from ilcframe.experiments.hand_config import load_controller
 
 
 def test_spec_q_is_symmetric_positive_definite():
@@ -56,16 +53,6 @@ def test_dre_matches_closed_form(alpha):
     for k in (0, 200, 380, 395, 399, 400):
         ref = _riccati_closed_form(a, b, w.Q, w.R, alpha, t[-1] - t[k]) if k < 400 else np.zeros((6, 6))
         np.testing.assert_allclose(sol.P[k], ref, rtol=0, atol=1e-7 * scale)
-
-
-@pytest.fixture(scope="module")
-def hand():
-    return load_hand(OmegaConf.load(CONF / "hand" / "chen_naidu2014.yaml"))
-
-
-@pytest.fixture(scope="module")
-def refs(hand):
-    return hand_references(hand)
 
 
 def test_alpha10_tf20_no_overflow_and_exact_costate(refs):

@@ -10,14 +10,11 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from _support import CONF
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from omegaconf import OmegaConf
 from scipy.integrate import solve_ivp
 
 from ilcframe.control.ga import GAConfig, minimise
-from ilcframe.control.hand_reference import hand_references
 from ilcframe.control.hand_tuning import pid_error_exact
 from ilcframe.control.pid import ComputedTorquePID, PIDGains
 from ilcframe.errors import ConfigError, DivergenceError
@@ -30,20 +27,10 @@ from ilcframe.experiments.hand_compare import (
     table3,
     tune_finger,
 )
-from ilcframe.experiments.hand_config import load_controller, load_hand
+from ilcframe.experiments.hand_config import load_controller
 from ilcframe.experiments.hand_runs import output_grid
 from ilcframe.models.planar_chain import ChainParams, PlanarChain
 from ilcframe.sim.chain_sim import ChainPlant, simulate
-
-
-@pytest.fixture(scope="module")
-def hand():
-    return load_hand(OmegaConf.load(CONF / "hand" / "chen_naidu2014.yaml"))
-
-
-@pytest.fixture(scope="module")
-def refs(hand):
-    return hand_references(hand)
 
 
 class _Zero:

@@ -11,6 +11,7 @@ import itertools
 
 import numpy as np
 import pytest
+from _support import simulate_state_space
 
 from ilcframe.learning.convergence import (
     analyze_convergence,
@@ -26,21 +27,11 @@ N = 40
 T = np.arange(N)
 
 
-def simulate(A, B, C, u):
-    """Outputs y(0..len(u)-1), time-first, from x(0) = 0."""
-    x = np.zeros(A.shape[0])
-    ys = []
-    for t in range(u.shape[0]):
-        ys.append(C @ x)
-        x = A @ x + B @ u[t]
-    return np.array(ys)
-
-
 def run_campaign(A, B, C, r, law, n_trials=15):
     u = np.zeros((r.shape[0], B.shape[1]))
     errors = []
     for _ in range(n_trials):
-        e = r - simulate(A, B, C, u)
+        e = r - simulate_state_space(A, B, C, u)
         errors.append(e)
         u = law(u, e)
     return errors
@@ -188,7 +179,7 @@ def test_q_filtered_law_input_contraction(k, ok):
     u = np.zeros((N + 1, 1))
     dist = []
     for _ in range(15):
-        e = r - simulate(A, B, C, u)
+        e = r - simulate_state_space(A, B, C, u)
         dist.append(np.linalg.norm(u[:N, 0] - u_inf))
         u[:N] = q(p_type(u, e, k)[:N])
     if ok:

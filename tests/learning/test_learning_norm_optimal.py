@@ -7,6 +7,7 @@ import itertools
 import cvxpy as cp
 import numpy as np
 import pytest
+from _support import simulate_state_space
 
 from ilcframe.learning._validate import LearningInputError
 from ilcframe.learning.convergence import analyze_convergence
@@ -19,15 +20,6 @@ MIMO = (
     np.array([[1.0, 0.0, 0.2], [0.0, 1.0, 0.1]]),
 )
 SISO_SLOW = (np.array([[0.9]]), np.array([[1.0]]), np.array([[1.0]]))
-
-
-def simulate(A, B, C, u):
-    x = np.zeros(A.shape[0])
-    ys = []
-    for t in range(u.shape[0]):
-        ys.append(C @ x)
-        x = A @ x + B @ u[t]
-    return np.array(ys)
 
 
 @pytest.mark.parametrize("with_r", [False, True])
@@ -70,7 +62,7 @@ def test_simulated_campaign_converges_monotonically(plant, n_ch):
     u = np.zeros((N, n_ch))
     norms = []
     for _ in range(15):
-        e = r - simulate(A, B, C, u)
+        e = r - simulate_state_space(A, B, C, u)
         norms.append(np.linalg.norm(e))
         u = ilc.update(u, e)
     for a, b in itertools.pairwise(norms):
