@@ -113,17 +113,20 @@ def _section(cfg: DictConfig, key: str) -> Any:
 
 
 def _planner_source_digest() -> str:
-    import ilcframe.planning as pkg
+    """sha256 of the planner's sources and of the whole-arm mechanics it plans with (contacts, eq. 1, torque range)."""
+    import ilcframe.models.wholearm as mechanics
+    import ilcframe.planning as planning
 
     h = hashlib.sha256()
-    for f in sorted(Path(pkg.__path__[0]).glob("*.py")):
-        h.update(f.name.encode())
-        h.update(f.read_bytes())
+    for pkg in (planning, mechanics):
+        for f in sorted(Path(pkg.__path__[0]).glob("*.py")):
+            h.update(f"{pkg.__name__}.{f.name}".encode())
+            h.update(f.read_bytes())
     return h.hexdigest()
 
 
 def cache_key(task: Any, planner: Any, rig: RigConfig, obj: ObjectConfig) -> str:
-    """sha256 over the task, planner, rig and object configs and the planner's source files."""
+    """sha256 over the task, planner, rig and object configs and the planner's and whole-arm mechanics' sources."""
     blob = json.dumps(
         [dataclasses.asdict(x) for x in (task, planner, rig, obj)] + [_planner_source_digest()],
         sort_keys=True,

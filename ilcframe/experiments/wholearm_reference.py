@@ -28,13 +28,12 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ilcframe.errors import PlanMismatchError
+from ilcframe.models.wholearm.statics import POINT_RANGE_TOL_NM
 
 MODES = ("quasi_static", "dynamic", "caging")
 MODE_INDEX = {name: i for i, name in enumerate(MODES)}
 QUASI_STATIC, DYNAMIC, CAGING = 0, 1, 2
 _DTYPES = {"velocity_finger": np.int64, "mode": np.int64, "constant_torque": bool}
-#: a torque range whose ends cross by at most this is a single point (the LP's ends agree to ~1e-15 N m there)
-RANGE_ROUNDING_NM = 1e-9
 
 
 def runs(values: np.ndarray) -> list[slice]:
@@ -99,10 +98,10 @@ class Reference:
             raise PlanMismatchError(f"reference mode must index {MODES} at every sample")
         both = np.isfinite(self.tau_lo) & np.isfinite(self.tau_hi)
         crossed = both & (self.tau_lo > self.tau_hi)
-        if np.any(self.tau_lo[crossed] - self.tau_hi[crossed] > RANGE_ROUNDING_NM):
-            i = int(np.flatnonzero(crossed & (self.tau_lo - self.tau_hi > RANGE_ROUNDING_NM))[0])
+        if np.any(self.tau_lo[crossed] - self.tau_hi[crossed] > POINT_RANGE_TOL_NM):
+            i = int(np.flatnonzero(crossed & (self.tau_lo - self.tau_hi > POINT_RANGE_TOL_NM))[0])
             raise PlanMismatchError(f"reference torque range has tau_lo > tau_hi at t = {self.t[i]:.3f} s")
-        if crossed.any():  # a point range whose ends the LP returned in the wrong order by round-off: the point
+        if crossed.any():  # a point range crossed by round-off (plan files from before solved_range): the point
             mid = 0.5 * (self.tau_lo[crossed] + self.tau_hi[crossed])
             lo, hi = self.tau_lo.copy(), self.tau_hi.copy()
             lo[crossed], hi[crossed] = mid, mid

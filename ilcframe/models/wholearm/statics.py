@@ -66,6 +66,19 @@ class TorqueRange:
         return self.feasible and self.tau_min <= tau <= self.tau_max
 
 
+#: ends of a one-point range that the LP returns crossed by at most this (N m; measured up to 1.8e-15) are the point
+POINT_RANGE_TOL_NM = 1e-9
+
+
+def solved_range(
+    tau_min: float, tau_max: float, f_at_min: np.ndarray, f_at_max: np.ndarray, status: str
+) -> TorqueRange:
+    """A feasible range from the LP's two ends; a one-point range crossed by round-off becomes that point."""
+    if 0 < tau_min - tau_max <= POINT_RANGE_TOL_NM:
+        tau_min = tau_max = 0.5 * (tau_min + tau_max)
+    return TorqueRange(float(tau_min), float(tau_max), True, f_at_min, f_at_max, status)
+
+
 def empty_range(n: int, status: str) -> TorqueRange:
     nan = np.full(n, np.nan)
     return TorqueRange(float("nan"), float("nan"), False, nan, nan.copy(), status)

@@ -27,7 +27,7 @@ import scipy.sparse as sp
 
 from ilcframe.errors import ConfigError
 from ilcframe.models.wholearm.layout import RigLayout
-from ilcframe.models.wholearm.statics import StaticsProblem, TorqueRange, empty_range
+from ilcframe.models.wholearm.statics import StaticsProblem, TorqueRange, empty_range, solved_range
 
 log = logging.getLogger(__name__)
 
@@ -126,13 +126,12 @@ class CvxpyTorqueRange(_Base):
             return empty_range(n, "solver_error")
         status = self.problem.status
         if status in _FEASIBLE_CVXPY:
-            return TorqueRange(
-                tau_min=float(self.tau[1].value),
-                tau_max=float(self.tau[0].value),
-                feasible=True,
-                f_at_min=np.asarray(self.f[1].value[:n], dtype=float).copy(),
-                f_at_max=np.asarray(self.f[0].value[:n], dtype=float).copy(),
-                status=status,
+            return solved_range(
+                float(self.tau[1].value),
+                float(self.tau[0].value),
+                np.asarray(self.f[1].value[:n], dtype=float).copy(),
+                np.asarray(self.f[0].value[:n], dtype=float).copy(),
+                status,
             )
         if status not in _INFEASIBLE_CVXPY:
             log.warning("torque range: %s returned status %r; reporting an empty range", self.solver, status)
@@ -182,14 +181,7 @@ class ClarabelTorqueRange(_Base):
         status = str(result.status)
         if status in self._OK:
             x = np.asarray(result.x, dtype=float)
-            return TorqueRange(
-                tau_min=float(x[k + n]),
-                tau_max=float(x[n]),
-                feasible=True,
-                f_at_min=x[k : k + n].copy(),
-                f_at_max=x[:n].copy(),
-                status=status,
-            )
+            return solved_range(float(x[k + n]), float(x[n]), x[k : k + n].copy(), x[:n].copy(), status)
         if status not in self._INFEASIBLE:
             log.warning("torque range: Clarabel returned status %s; reporting an empty range", status)
         return empty_range(n, status)
