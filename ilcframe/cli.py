@@ -20,7 +20,6 @@ from pathlib import Path
 
 from ilcframe.errors import DivergenceError, IlcError
 
-CONF_DIR = Path(os.environ.get("ILCFRAME_CONF", Path(__file__).resolve().parents[1] / "conf"))
 EXIT = {"done": 0, "converged": 0, "diverged": 1, "stopped": 3}
 log = logging.getLogger("ilcframe")
 
@@ -125,8 +124,15 @@ def main(argv: list[str] | None = None) -> int:
 
     import hydra
 
+    from ilcframe.config.store import conf_dir, register_schemas
+
+    try:
+        config_path = str(conf_dir())
+        register_schemas()
+    except IlcError as e:
+        _fail(str(e))
     sys.argv = [sys.argv[0], *argv]
-    wrapped = hydra.main(config_path=str(CONF_DIR), config_name="config", version_base="1.3")(hydra_task)
+    wrapped = hydra.main(config_path=config_path, config_name="config", version_base="1.3")(hydra_task)
     try:
         wrapped()
     except SystemExit as e:

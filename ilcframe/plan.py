@@ -1,79 +1,9 @@
-"""``python -m ilcframe.plan task=<name> [overrides]``: plan a whole-arm task and save the plan with its
-figures.
+"""``python -m ilcframe.plan task=<name> [overrides]``: the whole-arm planner's command line.
 
-Composes ``conf/plan.yaml`` with Hydra (groups ``task`` = ``conf/task/*.yaml``, ``planner`` =
-``conf/planner/*.yaml``), plans with :func:`ilcframe.planning.planner.plan_task` and writes to ``out_dir``
-(default ``trials/plans/<task>``): ``plan.json`` + ``plan.npz`` (:mod:`ilcframe.planning.plan_file`) and,
-unless ``figures=false``, ``network.png``, ``contact_states.png`` and ``torque_range.png``
-(:mod:`ilcframe.planning.figures`). Examples::
-
-    python -m ilcframe.plan task=asym_hexagon
-    python -m ilcframe.plan task=regular_hexagon planner.search.seed=7 out_dir=/tmp/reg7
-    python -m ilcframe.plan task=asym_hexagon planner=fast +object_overrides.mass_kg=0.4
-
-The rig and object are ``conf/rig/<task.rig>.yaml`` and ``conf/object/<task.object>.yaml`` with
-``rig_overrides`` / ``object_overrides`` merged on top; the plan records the result and its hashes, and
-:func:`~ilcframe.planning.plan_file.load_plan` refuses it for any other rig or object. A task without a plan
-in its budget exits with status 2 and the planner's explanation
-(:class:`~ilcframe.errors.InfeasiblePlanError`).
+The command lives with its area (:mod:`ilcframe.wholearm.plan_cli`); this module keeps the short entry point.
 """
 
-from __future__ import annotations
-
-import logging
-import sys
-from pathlib import Path
-
-import hydra
-from omegaconf import DictConfig, OmegaConf
-
-from ilcframe.errors import IlcError
-from ilcframe.experiments.base import typed_section
-from ilcframe.planning.config import PlannerConfig, TaskConfig
-from ilcframe.planning.task import load_group
-
-CONF = str(Path(__file__).resolve().parents[1] / "conf")
-log = logging.getLogger("ilcframe.plan")
-
-
-def run(cfg: DictConfig) -> Path:
-    """Plan the composed config and write the files; returns the plan's JSON path."""
-    from ilcframe.planning.figures import write_figures
-    from ilcframe.planning.plan_file import save_plan
-    from ilcframe.planning.planner import plan_task
-
-    task = typed_section(cfg.task, TaskConfig, "task")
-    planner = typed_section(cfg.planner, PlannerConfig, "planner")
-    rig = OmegaConf.merge(load_group("rig", task.rig), cfg.get("rig_overrides") or {})
-    obj = OmegaConf.merge(load_group("object", task.object), cfg.get("object_overrides") or {})
-    bundle = plan_task(task, planner, rig, obj)
-    out = Path(cfg.out_dir)
-    jpath, npath = save_plan(bundle, out / "plan")
-    log.info("plan written to %s and %s", jpath, npath)
-    if cfg.get("figures", True):
-        for p in write_figures(bundle, out):
-            log.info("figure %s", p)
-    s = bundle.info["search"]
-    log.info(
-        "%s: %d subgoals generated (%d on the path), %d control-mode switches at %s s, planning %.2f s",
-        task.name,
-        s["subgoals"],
-        len(bundle.info["subgoals"]),
-        bundle.info["n_switches"],
-        [round(float(t), 2) for t in bundle.plan.switch_times],
-        bundle.info["planning_time_s"],
-    )
-    return jpath
-
-
-@hydra.main(config_path=CONF, config_name="plan", version_base="1.3")
-def main(cfg: DictConfig) -> None:
-    try:
-        run(cfg)
-    except IlcError as e:
-        log.error("%s: %s", type(e).__name__, e)
-        sys.exit(2)
-
+from ilcframe.wholearm.plan_cli import main
 
 if __name__ == "__main__":
     main()

@@ -8,7 +8,6 @@ import sys
 from pathlib import Path
 
 import numpy as np
-from hydra import compose, initialize_config_dir
 from omegaconf import DictConfig
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -18,8 +17,9 @@ os.environ.setdefault("MPLBACKEND", "Agg")
 
 
 def compose_config(overrides: list[str] | None = None, return_hydra_config: bool = False) -> DictConfig:
-    with initialize_config_dir(config_dir=str(CONF), version_base="1.3"):
-        return compose("config", overrides=list(overrides or []), return_hydra_config=return_hydra_config)
+    from ilcframe.config.store import compose_config as compose
+
+    return compose("config", list(overrides or []), return_hydra_config=return_hydra_config)
 
 
 def simulate_state_space(A, B, C, u):
@@ -36,7 +36,7 @@ def simulate_state_space(A, B, C, u):
 def run_trials(overrides: list[str], n_trials: int, seed: int = 0) -> dict[str, np.ndarray]:
     """Trials 1..n_trials of the composed experiment, in process (build, run_trial, learner.update, as the trial
     manager does, without the run dir): per-trial metrics as arrays (n_trials,). Every trial must succeed."""
-    from ilcframe.experiments.base import build_experiment
+    from ilcframe.experiment import build_experiment
     from ilcframe.runner.seeding import trial_rng
 
     exp = build_experiment(compose_config(overrides))

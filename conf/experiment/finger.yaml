@@ -1,7 +1,7 @@
 # @package _global_
 # One velocity-controlled finger (SPEC §1 rig, 0.15 m link, 7 N m limit) tracking a quintic joint trajectory
 # under PD feedback plus PD-type ILC feedforward (SPEC eqs. 6-7), against gravity, joint friction and an unknown
-# tip payload. Keys are documented in ilcframe/experiments/finger.py and ilcframe/sim/single_finger.py.
+# tip payload. Keys are documented in ilcframe/finger/campaign.py and ilcframe/finger/rig.py.
 experiment_name: finger
 
 campaign:

@@ -1,7 +1,7 @@
 # @package _global_
 # The five-finger hand of Chen & Naidu (2014) (SPEC §2) repeating its 20 s grasp motion on a plant that differs from
 # the controllers' model, with PD-type ILC feedforward on the joint torques (SPEC eq. 7 form) added to LQ tracking.
-# Keys: ilcframe/experiments/hand_config.py (hand, controller) and ilcframe/experiments/hand_ilc.py (learner).
+# Keys: ilcframe/hand/config.py (hand, controller) and ilcframe/hand/campaign.py (learner).
 defaults:
   - /hand: chen_naidu2014
   - _self_

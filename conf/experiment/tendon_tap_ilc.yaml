@@ -1,7 +1,7 @@
 # @package _global_
 # Tendon-driven index finger (SPEC §3) learning the tap across trials: the plant's moment arms are 20 % larger than
 # the model's; iLQG (paper settings) plans on the model once, and a norm-optimal ILC law improves the tendon-command
-# feedforward from trial to trial. Keys: ilcframe/experiments/tendon_ilc.py (plant, ilc), tendon_controllers.py.
+# feedforward from trial to trial. Keys: ilcframe/tendon/ilc.py (plant, ilc), tendon_controllers.py.
 defaults:
   - /finger: default
   - _self_

@@ -1,6 +1,6 @@
 # @package _global_
 # Tendon-driven index finger (SPEC §3): 128 noisy taps under iLQG with the paper's settings (Section IV).
-# Keys: ilcframe/experiments/tendon.py (task, sim), tendon_controllers.py (controller), models/tendon_params.py (finger).
+# Keys: ilcframe/tendon/campaign.py (task, sim), tendon_controllers.py (controller), models/tendon_params.py (finger).
 defaults:
   - /finger: default
   - _self_

@@ -4,7 +4,7 @@
 # (eqs. 8-9), the roles switching at the plan's control-mode switches, the object measured by the camera only.
 # Trial 1 (the plan with feedback only) misses the goal: the planned push is too weak for the heavier object and the
 # weaker motors, which fall back onto the resting edge instead of tilting; the compliant velocity finger lags.
-# Keys: ilcframe/experiments/wholearm_config.py (learner, controller, mismatch, trial, faults), wholearm.py
+# Keys: ilcframe/wholearm/campaign/config.py (learner, controller, mismatch, trial, faults), wholearm.py
 # (reference); docs/wholearm_ilc.md.
 defaults:
   - /rig: two_finger

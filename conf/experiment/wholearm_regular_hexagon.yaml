@@ -8,7 +8,7 @@
 # from it). Hence, unlike the asymmetric campaign: a stiffer servo with ILC gains scaled with it (the paper gives no
 # gains for this task), a trial-2 torque beyond the tilt threshold, and a 1 s cost horizon so a torque is charged
 # with the tilt it loses later. Trial 1 misses the goal (no tilt, 13.4 deg off). docs/wholearm_ilc.md, "Measured".
-# Keys: ilcframe/experiments/wholearm_config.py (learner, controller, mismatch, trial, faults), wholearm.py
+# Keys: ilcframe/wholearm/campaign/config.py (learner, controller, mismatch, trial, faults), wholearm.py
 # (reference); docs/wholearm_ilc.md.
 defaults:
   - /rig: two_finger

@@ -1,6 +1,6 @@
 # Tendon-driven index finger (SPEC §3), parameters from shared/data/index_finger.md.
 # Sources: Theodorou, Todorov & Valero-Cuevas, ACC 2011 (Table I, eqs. 18-29); Valero-Cuevas, Zajac & Burgar 1998.
-# Values marked "assumed" are given by neither source. Schema: ilcframe.models.tendon_params.FingerParams.
+# Values marked "assumed" are given by neither source. Schema: ilcframe.tendon.params.FingerParams.
 # Tendon order: FDP, FDS, EC, EI, RI, UI, LU. Joint order: MCP, PIP, DIP.
 link_lengths_m: [0.0508, 0.0254, 0.01905]   # proximal, middle, distal phalanx (ACC 2011)
 masses_kg: [0.05, 0.04, 0.03]                # point masses at the distal end of each link; no gravity

@@ -10,7 +10,7 @@ t0: 0.0
 tf: 20.0
 dt: 0.01                      # recorded signals and ILC feedforward, s
 reference_dt: 0.005           # IK reference and LQ gain tables (linear interpolation), s
-sim:                          # scipy solve_ivp for the plant (ilcframe/sim/chain_sim.py)
+sim:                          # scipy solve_ivp for the plant (ilcframe/hand/chain_sim.py)
   method: BDF                 # implicit: the PID loops have poles near -240 1/s (explicit RK is stability-bound)
   rtol: 1.0e-5                # E to ~1e-6 relative, joint angles to ~1e-7 rad (vs rtol 1e-10)
   atol: 1.0e-7

@@ -17,19 +17,15 @@ import tempfile
 import time
 from pathlib import Path
 
-from hydra import compose, initialize_config_dir
-
 from ilcframe.bench._util import emit
-from ilcframe.cli import CONF_DIR
+from ilcframe.config.store import compose_config
 from ilcframe.runner.ledger import read_ledger
 from ilcframe.runner.manager import TrialManager
 from ilcframe.runner.resume import resume_config
 
 
 def _cfg(n_trials: int):
-    with initialize_config_dir(config_dir=str(CONF_DIR), version_base="1.3"):
-        overrides = ["experiment=finger", f"campaign.n_trials={n_trials}", "campaign.progress=false"]
-        return compose("config", overrides=overrides)
+    return compose_config("config", ["experiment=finger", f"campaign.n_trials={n_trials}", "campaign.progress=false"])
 
 
 def _resume_latency(run: Path, n: int, repeats: int = 7) -> float:

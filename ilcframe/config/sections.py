@@ -26,7 +26,7 @@ def typed_section(cfg: DictConfig | Mapping[str, Any] | None, schema: type[T], k
     """
     try:
         base = OmegaConf.structured(schema)
-        _writable(base)  # frozen dataclasses make read-only nodes; to_object makes the result frozen again
+        writable(base)  # frozen dataclasses make read-only nodes; to_object makes the result frozen again
         merged = OmegaConf.merge(base, cfg if cfg is not None else {})
         return OmegaConf.to_object(merged)  # type: ignore[return-value]
     except ConfigError as e:
@@ -39,13 +39,14 @@ def typed_section(cfg: DictConfig | Mapping[str, Any] | None, schema: type[T], k
         raise ConfigError(where, msg.splitlines()[0]) from None
 
 
-def _writable(node: Any) -> None:
+def writable(node: Any) -> None:
+    """Clear the read-only flag that frozen dataclasses give a structured config, recursively."""
     node._set_flag("readonly", None)
     if isinstance(node, DictConfig):
         for k in node.keys():
             child = node._get_node(k)
             if child is not None:
-                _writable(child)
+                writable(child)
 
 
 def check(cond: bool, key: str, problem: str, allowed: str | None = None) -> None:

@@ -34,7 +34,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ilcframe.config.campaign import CampaignConfig
 from ilcframe.errors import DivergenceError, RunDirError
-from ilcframe.experiments.base import Experiment, build_experiment, typed_section
+from ilcframe.experiment import Experiment, build_experiment, typed_section
 from ilcframe.runner import ledger as ledger_mod
 from ilcframe.runner import outputs, rundir
 from ilcframe.runner.memory import MemoryStore, step_name

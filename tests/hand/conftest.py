@@ -6,8 +6,8 @@ import pytest
 from _support import CONF
 from omegaconf import OmegaConf
 
-from ilcframe.control.hand_reference import hand_references
-from ilcframe.experiments.hand_config import load_hand
+from ilcframe.hand.config import load_hand
+from ilcframe.hand.reference import hand_references
 
 
 @pytest.fixture(scope="module")

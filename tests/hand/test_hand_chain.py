@@ -1,4 +1,4 @@
-"""Planar chain kinematics and dynamics (ilcframe.models.planar_chain), checked independently.
+"""Planar chain kinematics and dynamics (ilcframe.hand.planar_chain), checked independently.
 
 References: a symbolic Lagrangian derivation (sympy) of the same chain; finite differences of M and of the
 kinematics; the textbook 2-link inertia matrix (Spong, Hutchinson & Vidyasagar, Robot Modeling and Control,
@@ -15,7 +15,7 @@ from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
 from ilcframe.errors import ConfigError
-from ilcframe.models.planar_chain import (
+from ilcframe.hand.planar_chain import (
     ChainParams,
     KinematicsError,
     PlanarChain,

@@ -14,8 +14,8 @@ from _support import compose_config
 from omegaconf import OmegaConf
 
 from ilcframe.errors import ConfigError
-from ilcframe.experiments.base import build_experiment
-from ilcframe.experiments.hand_ilc import HandLearnerConfig, pd_type_update
+from ilcframe.experiment import build_experiment
+from ilcframe.hand.campaign import HandLearnerConfig, pd_type_update
 from ilcframe.signals import TrialRecord
 
 

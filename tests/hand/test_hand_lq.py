@@ -1,8 +1,8 @@
-"""Finite-time LQ tracking (ilcframe.control.lq) against independent solutions.
+"""Finite-time LQ tracking (ilcframe.hand.lq) against independent solutions.
 
 References: the closed-form finite-horizon Riccati solution built from the ARE (scipy) and a Lyapunov equation;
 the identity gt = P z for a reference that is an exact Brunovsky trajectory; the discretised tracking problem solved
-as a QP with cvxpy (ilcframe.control.lq_qp); SPEC §2's claims on closed-loop decay rate and convergence time.
+as a QP with cvxpy (ilcframe.hand.lq_qp); SPEC §2's claims on closed-loop decay rate and convergence time.
 """
 
 from __future__ import annotations
@@ -12,11 +12,11 @@ import pytest
 from scipy.integrate import solve_ivp
 from scipy.linalg import expm, solve_continuous_are, solve_continuous_lyapunov
 
-from ilcframe.control.hand_signal import UniformSignal
-from ilcframe.control.lq import brunovsky, solve_tracking, spec_q, spec_weights
-from ilcframe.control.lq_qp import solve_tracking_qp
-from ilcframe.experiments.hand_compare import convergence_times, overshoot, run_controller
-from ilcframe.experiments.hand_config import load_controller
+from ilcframe.hand.compare import convergence_times, overshoot, run_controller
+from ilcframe.hand.config import load_controller
+from ilcframe.hand.lq import brunovsky, solve_tracking, spec_q, spec_weights
+from ilcframe.hand.lq_qp import solve_tracking_qp
+from ilcframe.hand.signal import UniformSignal
 
 
 def test_spec_q_is_symmetric_positive_definite():

@@ -14,11 +14,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.integrate import solve_ivp
 
-from ilcframe.control.ga import GAConfig, minimise
-from ilcframe.control.hand_tuning import pid_error_exact
-from ilcframe.control.pid import ComputedTorquePID, PIDGains
 from ilcframe.errors import ConfigError, DivergenceError
-from ilcframe.experiments.hand_compare import (
+from ilcframe.hand.chain_sim import ChainPlant, simulate
+from ilcframe.hand.compare import (
     PAPER_E,
     exact_pid_error,
     oscillations,
@@ -27,10 +25,12 @@ from ilcframe.experiments.hand_compare import (
     table3,
     tune_finger,
 )
-from ilcframe.experiments.hand_config import load_controller
-from ilcframe.experiments.hand_runs import output_grid
-from ilcframe.models.planar_chain import ChainParams, PlanarChain
-from ilcframe.sim.chain_sim import ChainPlant, simulate
+from ilcframe.hand.config import load_controller
+from ilcframe.hand.ga import GAConfig, minimise
+from ilcframe.hand.pid import ComputedTorquePID, PIDGains
+from ilcframe.hand.planar_chain import ChainParams, PlanarChain
+from ilcframe.hand.runs import output_grid
+from ilcframe.hand.tuning import pid_error_exact
 
 
 class _Zero:

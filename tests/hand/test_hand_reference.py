@@ -9,9 +9,9 @@ import pytest
 from _support import CONF
 from omegaconf import OmegaConf
 
-from ilcframe.control.hand_reference import cubic_path, finger_reference, hand_references
 from ilcframe.errors import ConfigError, JointLimitError
-from ilcframe.experiments.hand_config import load_hand
+from ilcframe.hand.config import load_hand
+from ilcframe.hand.reference import cubic_path, finger_reference, hand_references
 
 HAND_YAML = CONF / "hand" / "chen_naidu2014.yaml"
 

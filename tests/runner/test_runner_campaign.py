@@ -11,8 +11,8 @@ import pytest
 from _support import compose_config
 
 from ilcframe.errors import DivergenceError, ResumeMismatchError, RunDirError
-from ilcframe.experiments import finger
-from ilcframe.experiments.base import register_experiment
+from ilcframe.experiment import register_experiment
+from ilcframe.finger import campaign as finger
 from ilcframe.runner.manager import TrialManager
 from ilcframe.runner.memory import MemoryStore
 from ilcframe.runner.resume import resume_config

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import json
 
-from ilcframe.bench.tendon import main, newest_runs
-from ilcframe.experiments.tendon_results import PAPER_WALL_S
+from ilcframe.tendon.bench import main, newest_runs
+from ilcframe.tendon.results import PAPER_WALL_S
 
 
 def test_tendon_bench_prints_a_line_per_campaign_and_the_throughput(capsys, tmp_path):

@@ -7,7 +7,7 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ilcframe.control.box_qp import box_qp
+from ilcframe.tendon.box_qp import box_qp
 
 
 def _random_problem(seed: int, n: int = 7):

@@ -12,11 +12,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ilcframe.control.ilqg import IlqgSettings, ilqg, rollout
-from ilcframe.control.tendon_cost import QuadraticCost
-from ilcframe.experiments.tendon_common import TapTask
-from ilcframe.models.tendon_finger import DiscreteFinger, TendonFinger
-from ilcframe.models.tendon_params import DATA_NOTE_DAMPING_NMS_PER_RAD, FingerParams
+from ilcframe.tendon.common import TapTask
+from ilcframe.tendon.cost import QuadraticCost
+from ilcframe.tendon.ilqg import IlqgSettings, ilqg, rollout
+from ilcframe.tendon.model import DiscreteFinger, TendonFinger
+from ilcframe.tendon.params import DATA_NOTE_DAMPING_NMS_PER_RAD, FingerParams
 
 # SPEC §3, MPPI: Q, Q_T, r = 10, dt = 0.01 s
 Q = [1e2, 1e2, 2e2, 0, 1, 10] + [1] * 7

@@ -8,10 +8,10 @@ from _support import compose_config
 from omegaconf import DictConfig, OmegaConf
 
 from ilcframe.errors import ConfigError
-from ilcframe.experiments.base import build_experiment
-from ilcframe.experiments.tendon_ilc import lifted_closed_loop
-from ilcframe.experiments.tendon_results import metrics_frame, paper_claims, results_table, settling_time
-from ilcframe.models.tendon_params import DAMPING_NMS_PER_RAD, DATA_NOTE_DAMPING_NMS_PER_RAD
+from ilcframe.experiment import build_experiment
+from ilcframe.tendon.ilc import lifted_closed_loop
+from ilcframe.tendon.params import DAMPING_NMS_PER_RAD, DATA_NOTE_DAMPING_NMS_PER_RAD
+from ilcframe.tendon.results import metrics_frame, paper_claims, results_table, settling_time
 
 
 def load(name: str, **overrides) -> DictConfig:
@@ -70,7 +70,7 @@ def test_tap_mppi_and_fbsde_on_reduced_settings():
 
 
 def test_a_diverging_plant_gives_a_failed_trial_not_a_crash(ilqg_tap, monkeypatch):
-    import ilcframe.experiments.tendon as mod
+    import ilcframe.tendon.campaign as mod
 
     def boom(*args, **kwargs):
         raise mod.DivergenceError("tendon finger state became non-finite at step 7 (t = 0.070 s)")

@@ -9,9 +9,9 @@ import sys
 import numpy as np
 import pytest
 
-from ilcframe.control.fbsde import FbsdePolicy, FbsdeSettings, train_fbsde
-from ilcframe.control.tendon_cost import QuadraticCost
-from ilcframe.models.tendon_finger import TendonFinger
+from ilcframe.tendon.cost import QuadraticCost
+from ilcframe.tendon.fbsde import FbsdePolicy, FbsdeSettings, train_fbsde
+from ilcframe.tendon.model import TendonFinger
 
 THETA0, TARGET = np.radians([150.0, 90.0, 18.0]), np.radians([210.0, 45.0, 15.0])
 X0, ETA = np.concatenate([THETA0, np.zeros(10)]), np.concatenate([TARGET, np.zeros(10)])
@@ -20,7 +20,7 @@ Q = np.r_[5, 50, 50, 0.1, 0.5, 0.5, np.zeros(7)]
 
 def test_package_imports_without_torch():
     code = (
-        "import sys; import ilcframe.control.fbsde, ilcframe.experiments.tendon, ilcframe.experiments.tendon_ilc; "
+        "import sys; import ilcframe.tendon.fbsde, ilcframe.tendon.campaign, ilcframe.tendon.ilc; "
         "assert 'torch' not in sys.modules, 'torch imported eagerly'"
     )
     subprocess.run([sys.executable, "-c", code], check=True, timeout=120)
@@ -64,7 +64,7 @@ def test_numpy_lstm_equals_torch_lstm():
 
 def test_analytic_jacobian_node_matches_autograd_through_the_step():
     torch = pytest.importorskip("torch", reason="the deep FBSDE needs the optional extra 'deep' (torch)")
-    from ilcframe.control.fbsde import _step_function
+    from ilcframe.tendon.fbsde import _step_function
 
     fin = TendonFinger()
     rng = np.random.default_rng(2)

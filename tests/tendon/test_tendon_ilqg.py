@@ -6,10 +6,10 @@ import cvxpy as cp
 import numpy as np
 import pytest
 
-from ilcframe.control.ilqg import IlqgSettings, ilqg
-from ilcframe.control.tendon_cost import QuadraticCost
-from ilcframe.models.tendon_finger import DiscreteFinger, TendonFinger
-from ilcframe.sim.tendon_sim import simulate
+from ilcframe.tendon.cost import QuadraticCost
+from ilcframe.tendon.ilqg import IlqgSettings, ilqg
+from ilcframe.tendon.model import DiscreteFinger, TendonFinger
+from ilcframe.tendon.sim import simulate
 
 
 class LinearDynamics:

@@ -18,9 +18,9 @@ from omegaconf import OmegaConf
 from scipy.integrate import solve_ivp
 
 from ilcframe.errors import ConfigError
-from ilcframe.experiments.base import typed_section
-from ilcframe.models.tendon_finger import TendonFinger
-from ilcframe.models.tendon_params import DAMPING_NMS_PER_RAD, DATA_NOTE_DAMPING_NMS_PER_RAD, FingerParams
+from ilcframe.experiment import typed_section
+from ilcframe.tendon.model import TendonFinger
+from ilcframe.tendon.params import DAMPING_NMS_PER_RAD, DATA_NOTE_DAMPING_NMS_PER_RAD, FingerParams
 
 ROOT = Path(__file__).resolve().parents[2]
 THETA0 = np.array([5 * np.pi / 6, np.pi / 2, np.pi / 10])

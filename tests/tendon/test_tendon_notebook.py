@@ -30,7 +30,7 @@ def test_tendon_notebook_runs_on_small_campaigns(tmp_path):
 def test_newest_runs_picks_the_newest_complete_run_per_experiment(tmp_path):
     import json
 
-    from ilcframe.bench.tendon import newest_runs
+    from ilcframe.tendon.bench import newest_runs
 
     for exp, stamp, status in [
         ("tendon_tap_ilqg", "2026-01-01", "done"),

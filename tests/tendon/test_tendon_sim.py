@@ -6,9 +6,9 @@ import numpy as np
 import pytest
 
 from ilcframe.errors import DivergenceError
-from ilcframe.models.tendon_finger import TendonFinger
-from ilcframe.models.tendon_params import DAMPING_NMS_PER_RAD, DATA_NOTE_DAMPING_NMS_PER_RAD, FingerParams
-from ilcframe.sim.tendon_sim import em_step, simulate
+from ilcframe.tendon.model import TendonFinger
+from ilcframe.tendon.params import DAMPING_NMS_PER_RAD, DATA_NOTE_DAMPING_NMS_PER_RAD, FingerParams
+from ilcframe.tendon.sim import em_step, simulate
 
 THETA0 = np.array([5 * np.pi / 6, np.pi / 2, np.pi / 10])
 X0 = np.concatenate([THETA0, np.zeros(10)])

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 import yaml
 
-from ilcframe.models.wholearm.geometry import outward_normals, rot, transform
-from ilcframe.models.wholearm.grasp import held_configuration, touching_angle
-from ilcframe.models.wholearm.layout import ObjectLayout, RigLayout, object_layout, rig_layout
+from ilcframe.wholearm.mechanics.geometry import outward_normals, rot, transform
+from ilcframe.wholearm.mechanics.grasp import held_configuration, touching_angle
+from ilcframe.wholearm.mechanics.layout import ObjectLayout, RigLayout, object_layout, rig_layout
 
 CONF = Path(__file__).resolve().parents[2] / "conf"
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from ilcframe.bench.rig import main
+from ilcframe.wholearm.bench.rig import main
 
 
 def test_rig_bench_smoke(capsys):

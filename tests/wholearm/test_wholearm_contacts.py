@@ -7,10 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from ilcframe.models.wholearm.contacts import contact_state, contacts_of, detect_contacts
-from ilcframe.models.wholearm.geometry import rot, transform
-from ilcframe.models.wholearm.grasp import resting_pose
-from ilcframe.models.wholearm.scene import Scene, scene_of
+from ilcframe.wholearm.mechanics.contacts import contact_state, contacts_of, detect_contacts
+from ilcframe.wholearm.mechanics.geometry import rot, transform
+from ilcframe.wholearm.mechanics.grasp import resting_pose
+from ilcframe.wholearm.mechanics.scene import Scene, scene_of
 
 TOL = 5e-4
 
@@ -88,7 +88,7 @@ def test_tolerance_band():
 @settings(max_examples=40, deadline=None)
 @given(st.integers(0, 5), st.floats(-0.03, 0.03), st.floats(-2 * TOL / 3, 2 * TOL / 3))
 def test_resting_on_any_edge_is_one_edge_edge_contact(edge, x, lift):
-    from ilcframe.models.wholearm.layout import object_layout
+    from ilcframe.wholearm.mechanics.layout import object_layout
 
     obj = object_layout({"name": "h", "vertices_m": _ASYM.tolist(), "rest_edge": 0})
     pose = resting_pose(obj, edge, x, 0.0, lift)

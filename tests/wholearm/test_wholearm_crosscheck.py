@@ -10,13 +10,13 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ilcframe.models.wholearm.contacts import detect_contacts
-from ilcframe.models.wholearm.kinematics import grasp_matrix, normal_jacobians, solve_motion
-from ilcframe.models.wholearm.scene import scene_of
-from ilcframe.models.wholearm.statics import equilibrium_forces, statics_problem
-from ilcframe.models.wholearm.statics_lp import torque_range_solver
-from ilcframe.sim.wholearm_motor import FingerCommand
-from ilcframe.sim.wholearm_rig import WholeArmRig
+from ilcframe.wholearm.mechanics.contacts import detect_contacts
+from ilcframe.wholearm.mechanics.kinematics import grasp_matrix, normal_jacobians, solve_motion
+from ilcframe.wholearm.mechanics.scene import scene_of
+from ilcframe.wholearm.mechanics.statics import equilibrium_forces, statics_problem
+from ilcframe.wholearm.mechanics.statics_lp import torque_range_solver
+from ilcframe.wholearm.sim.motor import FingerCommand
+from ilcframe.wholearm.sim.rig import WholeArmRig
 
 TAU_SETTLE = 0.2  # N m, inside the nominal range [-0.026, 0.452] of this grasp
 

@@ -7,13 +7,13 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
-from ilcframe.models.wholearm.contacts import detect_contacts
-from ilcframe.models.wholearm.scene import scene_of
-from ilcframe.models.wholearm.statics import statics_problem
-from ilcframe.models.wholearm.statics_lp import torque_range_solver
-from ilcframe.sim.wholearm_motor import FingerCommand
-from ilcframe.sim.wholearm_rig import WholeArmRig
-from ilcframe.viz.wholearm_draw import draw_scene, render_png
+from ilcframe.wholearm.draw import draw_scene, render_png
+from ilcframe.wholearm.mechanics.contacts import detect_contacts
+from ilcframe.wholearm.mechanics.scene import scene_of
+from ilcframe.wholearm.mechanics.statics import statics_problem
+from ilcframe.wholearm.mechanics.statics_lp import torque_range_solver
+from ilcframe.wholearm.sim.motor import FingerCommand
+from ilcframe.wholearm.sim.rig import WholeArmRig
 
 PNG_SIGNATURE = b"\x89PNG\r\n\x1a\n"
 

@@ -10,7 +10,7 @@ from hypothesis import strategies as st
 from scipy.spatial import ConvexHull
 
 from ilcframe.errors import GeometryError
-from ilcframe.models.wholearm.geometry import (
+from ilcframe.wholearm.mechanics.geometry import (
     centroid,
     outward_normals,
     overlap_report,
@@ -21,7 +21,7 @@ from ilcframe.models.wholearm.geometry import (
     transform,
     validate_polygon,
 )
-from ilcframe.models.wholearm.grasp import resting_pose
+from ilcframe.wholearm.mechanics.grasp import resting_pose
 
 SQUARE = np.array([[0.0, 0.0], [1.0, 0.0], [1.0, 1.0], [0.0, 1.0]])
 

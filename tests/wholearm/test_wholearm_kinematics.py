@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from ilcframe.errors import SingularContactError
-from ilcframe.models.wholearm.contacts import Contact, detect_contacts
-from ilcframe.models.wholearm.geometry import outward_normals
-from ilcframe.models.wholearm.kinematics import grasp_matrix, normal_jacobians, solve_motion
-from ilcframe.models.wholearm.scene import scene_of
-from ilcframe.models.wholearm.statics import object_point_wrench
+from ilcframe.wholearm.mechanics.contacts import Contact, detect_contacts
+from ilcframe.wholearm.mechanics.geometry import outward_normals
+from ilcframe.wholearm.mechanics.kinematics import grasp_matrix, normal_jacobians, solve_motion
+from ilcframe.wholearm.mechanics.scene import scene_of
+from ilcframe.wholearm.mechanics.statics import object_point_wrench
 
 TOL = 5e-4
 
@@ -52,7 +52,7 @@ def check_eq1_keeps_contacts(rig, obj, theta, pose, velocity_finger, thetadot_V=
 
 
 def test_eq1_held_grasp_both_assignments(rig, asym, regular, asym_held):
-    from ilcframe.models.wholearm.grasp import held_configuration
+    from ilcframe.wholearm.mechanics.grasp import held_configuration
 
     for obj, (theta, pose) in ((asym, asym_held), (regular, held_configuration(rig, regular))):
         for v in (0, 1):

@@ -10,8 +10,8 @@ from _support import compose_config
 from omegaconf import OmegaConf
 
 from ilcframe.errors import ConfigError, GeometryError, JointLimitError
-from ilcframe.models.wholearm.layout import object_layout, rig_layout
-from ilcframe.sim.wholearm_rig import WholeArmRig
+from ilcframe.wholearm.mechanics.layout import object_layout, rig_layout
+from ilcframe.wholearm.sim.rig import WholeArmRig
 
 # plain dicts (not struct-mode DictConfigs) so a test can add unknown keys
 _CONFIGS = {

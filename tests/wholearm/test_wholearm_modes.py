@@ -6,10 +6,10 @@ import numpy as np
 import pytest
 
 from ilcframe.errors import ConfigError
-from ilcframe.models.wholearm.contacts import detect_contacts
-from ilcframe.models.wholearm.kinematics import grasp_matrix
-from ilcframe.models.wholearm.modes import TIE_BREAKS, assign_modes, constraint_matrix, numerical_rank
-from ilcframe.models.wholearm.scene import scene_of
+from ilcframe.wholearm.mechanics.contacts import detect_contacts
+from ilcframe.wholearm.mechanics.kinematics import grasp_matrix
+from ilcframe.wholearm.mechanics.modes import TIE_BREAKS, assign_modes, constraint_matrix, numerical_rank
+from ilcframe.wholearm.mechanics.scene import scene_of
 
 
 def grasp(rig, obj, theta, pose):

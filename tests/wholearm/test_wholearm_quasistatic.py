@@ -5,12 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from ilcframe.models.wholearm.contacts import detect_contacts
-from ilcframe.models.wholearm.kinematics import grasp_matrix, normal_jacobians, solve_motion
-from ilcframe.models.wholearm.quasistatic import analyse_grasp, motion
-from ilcframe.models.wholearm.scene import scene_of
-from ilcframe.models.wholearm.statics import statics_problem
-from ilcframe.models.wholearm.statics_lp import torque_range_solver
+from ilcframe.wholearm.mechanics.contacts import detect_contacts
+from ilcframe.wholearm.mechanics.kinematics import grasp_matrix, normal_jacobians, solve_motion
+from ilcframe.wholearm.mechanics.quasistatic import analyse_grasp, motion
+from ilcframe.wholearm.mechanics.scene import scene_of
+from ilcframe.wholearm.mechanics.statics import statics_problem
+from ilcframe.wholearm.mechanics.statics_lp import torque_range_solver
 
 
 def test_analysis_matches_parts(rig, regular, leaning):

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from ilcframe.errors import ConfigError
-from ilcframe.models.wholearm.geometry import transform
-from ilcframe.models.wholearm.grasp import resting_pose
-from ilcframe.models.wholearm.statics import finger_gravity_term
-from ilcframe.sim.wholearm_motor import FingerCommand, commanded_torque, friction_torque, motor_torque
-from ilcframe.sim.wholearm_rig import WholeArmRig
+from ilcframe.wholearm.mechanics.geometry import transform
+from ilcframe.wholearm.mechanics.grasp import resting_pose
+from ilcframe.wholearm.mechanics.statics import finger_gravity_term
+from ilcframe.wholearm.sim.motor import FingerCommand, commanded_torque, friction_torque, motor_torque
+from ilcframe.wholearm.sim.rig import WholeArmRig
 
 OPEN = np.array([np.pi / 2 + 0.3, np.pi / 2 - 0.3])  # both links leaning outwards, clear of the object
 

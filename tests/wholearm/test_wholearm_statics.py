@@ -9,17 +9,17 @@ from hypothesis import strategies as st
 from scipy.optimize import linprog
 
 from ilcframe.errors import ConfigError
-from ilcframe.models.wholearm.contacts import detect_contacts
-from ilcframe.models.wholearm.grasp import held_configuration
-from ilcframe.models.wholearm.scene import scene_of
-from ilcframe.models.wholearm.statics import (
+from ilcframe.wholearm.mechanics.contacts import detect_contacts
+from ilcframe.wholearm.mechanics.grasp import held_configuration
+from ilcframe.wholearm.mechanics.scene import scene_of
+from ilcframe.wholearm.mechanics.statics import (
     StaticsProblem,
     equilibrium_forces,
     finger_gravity_term,
     object_gravity_wrench,
     statics_problem,
 )
-from ilcframe.models.wholearm.statics_lp import ClarabelTorqueRange, CvxpyTorqueRange, torque_range_solver
+from ilcframe.wholearm.mechanics.statics_lp import ClarabelTorqueRange, CvxpyTorqueRange, torque_range_solver
 
 MARGIN, CAP, LIM = 0.01, 1000.0, 7.0
 

@@ -3,7 +3,7 @@
 import numpy as np
 import pytest
 
-from ilcframe.models.wholearm.statics import POINT_RANGE_TOL_NM, solved_range
+from ilcframe.wholearm.mechanics.statics import POINT_RANGE_TOL_NM, solved_range
 
 
 def test_round_off_crossing_is_the_point_and_a_real_one_is_kept_as_solved():

@@ -1,0 +1,136 @@
+"""Where the configs live and how every command composes them.
+
+- :func:`conf_dir` is the one place that finds the package's own configs: the repository's top-level ``conf/``
+  (a checkout or an editable install) or ``ilcframe/conf/`` inside an installed wheel; ``$ILCFRAME_CONF`` names
+  another directory.
+- A user's config directories join through Hydra's search path, ``hydra.searchpath=[file:///abs/dir]``, on the
+  command line of any of the four commands (``python -m ilcframe``, ``.plan``, ``.vision``, ``.bench``); files there
+  add to (or shadow) the package's groups: ``object/``, ``rig/``, ``task/``, ``camera/``, ``markers/``,
+  ``experiment/``, ...
+- :func:`compose_config` composes a primary config (``config``, ``plan``) as Hydra does;
+  :func:`compose_group` composes one group option (a task's ``object: my_pentagon``) through the same search
+  path, so a name resolves the same way wherever it is written.
+- :func:`register_schemas` puts every area's config schemas (dataclasses) into Hydra's ConfigStore, so that
+  composition itself checks types; it is called before any composition.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
+from importlib.metadata import entry_points
+from pathlib import Path
+from typing import Any
+
+from omegaconf import DictConfig, OmegaConf
+
+from ilcframe.errors import ConfigError
+
+SCHEMA_ENTRY_POINT_GROUP = "ilcframe.schemas"
+_registered = False
+_searchpath: list[str] = []  # the user's search path of the last composition made here (outside @hydra.main)
+
+
+def conf_dir() -> Path:
+    """The directory of the package's own configs (the one holding ``config.yaml``)."""
+    env = os.environ.get("ILCFRAME_CONF")
+    if env:
+        path = Path(env).expanduser().resolve()
+        if not (path / "config.yaml").is_file():
+            raise ConfigError("ILCFRAME_CONF", f"{path} holds no config.yaml", "a directory like ilcframe's conf/")
+        return path
+    package = Path(__file__).resolve().parents[1]
+    for path in (package / "conf", package.parent / "conf"):
+        if (path / "config.yaml").is_file():
+            return path
+    raise ConfigError("conf", f"ilcframe's configs are missing (looked in {package / 'conf'})", "reinstall ilcframe")
+
+
+def register_schemas() -> None:
+    """Register the config schemas of every installed area (entry-point group ``ilcframe.schemas``), once."""
+    global _registered
+    if _registered:
+        return
+    from hydra.core.config_store import ConfigStore
+
+    store = ConfigStore.instance()
+    for ep in sorted(entry_points(group=SCHEMA_ENTRY_POINT_GROUP), key=lambda e: e.name):
+        ep.load()(store)
+    _registered = True
+
+
+def searchpath_override(searchpath: Sequence[str]) -> str:
+    return "hydra.searchpath=[" + ",".join(searchpath) + "]"
+
+
+def _user_searchpath(overrides: Sequence[str]) -> list[str] | None:
+    for o in overrides:
+        if o.startswith("hydra.searchpath="):
+            return [s.strip() for s in o.split("=", 1)[1].strip("[]").split(",") if s.strip()]
+    return None
+
+
+def current_searchpath() -> list[str]:
+    """The user's search path of the running composition: Hydra's inside ``@hydra.main``, else the last one
+    :func:`compose_config` was given."""
+    from hydra.core.hydra_config import HydraConfig
+
+    if HydraConfig.initialized():
+        return list(HydraConfig.get().searchpath)
+    return list(_searchpath)
+
+
+@contextmanager
+def _hydra() -> Iterator[None]:
+    from hydra import initialize_config_dir
+    from hydra.core.global_hydra import GlobalHydra
+
+    register_schemas()
+    if GlobalHydra.instance().is_initialized():
+        yield
+        return
+    with initialize_config_dir(config_dir=str(conf_dir()), version_base="1.3"):
+        yield
+
+
+def compose_config(config_name: str | None = "config", overrides: Sequence[str] = (),
+                   return_hydra_config: bool = False) -> DictConfig:
+    """Compose ``config_name`` from the package's configs and the user's search path (in ``overrides``)."""
+    from hydra import compose
+    from hydra.errors import HydraException
+
+    global _searchpath
+    overrides = list(overrides)
+    user = _user_searchpath(overrides)
+    if user is not None:
+        _searchpath = user
+    try:
+        with _hydra():
+            return compose(config_name=config_name, overrides=overrides, return_hydra_config=return_hydra_config)
+    except HydraException as e:
+        raise ConfigError("overrides", str(e).splitlines()[0], "python -m ilcframe --help") from None
+
+
+def compose_group(group: str, name: str, searchpath: Sequence[str] | None = None) -> dict[str, Any]:
+    """The config of option ``name`` of ``group`` (e.g. ``object``, ``my_pentagon``), composed through the
+    package's configs and the search path (default: :func:`current_searchpath`)."""
+    from hydra import compose
+    from hydra.errors import HydraException, MissingConfigException
+
+    if not isinstance(name, str) or not name:
+        raise ConfigError(group, f"must name a config of group {group!r}, got {name!r}")
+    sp = list(current_searchpath() if searchpath is None else searchpath)
+    overrides = [f"+{group}={name}"] + ([searchpath_override(sp)] if sp else [])
+    try:
+        with _hydra():
+            cfg = compose(config_name=None, overrides=overrides)
+    except MissingConfigException as e:
+        options = ", ".join(e.options or []) if getattr(e, "options", None) else "none found"
+        raise ConfigError(group, f"no config named {name!r} in group {group!r}", options) from None
+    except HydraException as e:
+        raise ConfigError(f"{group}/{name}", str(e).splitlines()[0]) from None
+    node = cfg.get(group)
+    if not isinstance(node, DictConfig):
+        raise ConfigError(f"{group}/{name}", "is not a mapping of keys")
+    return OmegaConf.to_container(node, resolve=True)  # type: ignore[return-value]

@@ -1,0 +1,162 @@
+"""Experiment ``finger``: one velocity-controlled finger learning to track a quintic joint trajectory.
+
+SPEC §1 eqs. 6–7, on the single direct-drive finger of :mod:`ilcframe.finger.rig`:
+
+    u_k(t)       = kP e_k(t) + kD edot_k(t) + tau_k(t),   e_k = theta_d - theta_k   (PD feedback + feedforward)
+    tau_{k+1}(t) = Q[ tau_k(t) + kLP e_k(t+1) + kLD (e_k(t+1) - e_k(t)) ],   tau_1 = 0
+
+The reference is rest-to-rest: hold, a quintic from theta_start to theta_end, hold. The PD loop alone leaves
+an error from gravity, joint friction and a tip payload it does not know; the feedforward learns to cancel it.
+The learner sees the encoder (quantised) angle, never the simulator's state; edot uses the desired and measured
+joint rates. Metrics per trial: RMS and peak joint error, RMS command.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+from omegaconf import DictConfig
+
+from ilcframe.experiment import check, typed_section
+from ilcframe.finger.model import lifted_closed_loop
+from ilcframe.finger.rig import FingerRigConfig, SingleFingerRig
+from ilcframe.learning.learners import NormOptimalLearner, PDLearnerConfig, PDTypeLearner, make_qfilter
+from ilcframe.signals import TrialRecord, time_grid
+from ilcframe.trajectories import concatenate, hold, quintic
+
+
+@dataclass(frozen=True)
+class FingerTaskConfig:
+    theta_start_deg: float = 20.0
+    theta_end_deg: float = 110.0
+    hold_before: float = 0.2  # s
+    move_time: float = 1.2  # s
+    hold_after: float = 0.6  # s
+
+    def __post_init__(self) -> None:
+        check(self.hold_before > 0, "hold_before", "must be > 0 s")
+        check(self.move_time > 0, "move_time", "must be > 0 s")
+        check(self.hold_after > 0, "hold_after", "must be > 0 s")
+
+    @property
+    def duration(self) -> float:
+        return self.hold_before + self.move_time + self.hold_after
+
+
+@dataclass(frozen=True)
+class PDGains:
+    kP: float = 2.0  # N m / rad
+    kD: float = 0.1  # N m s / rad
+
+    def __post_init__(self) -> None:
+        check(self.kP >= 0, "kP", f"feedback gain must be >= 0, got {self.kP}")
+        check(self.kD >= 0, "kD", f"feedback gain must be >= 0, got {self.kD}")
+
+
+@dataclass(frozen=True)
+class FingerModelConfig:
+    """What the controller and a model-based learner believe: no payload, no gravity, no Coulomb friction."""
+
+    joint_inertia: float = 5e-3  # kg m^2
+    viscous_friction: float = 0.05  # N m s / rad
+
+    def __post_init__(self) -> None:
+        check(self.joint_inertia > 0, "joint_inertia", f"must be > 0, got {self.joint_inertia}")
+        check(self.viscous_friction >= 0, "viscous_friction", f"must be >= 0, got {self.viscous_friction}")
+
+
+@dataclass(frozen=True)
+class FingerConfig:
+    plant: FingerRigConfig = field(default_factory=FingerRigConfig)
+    task: FingerTaskConfig = field(default_factory=FingerTaskConfig)
+    controller: PDGains = field(default_factory=PDGains)
+    learner: PDLearnerConfig = field(default_factory=PDLearnerConfig)
+    model: FingerModelConfig = field(default_factory=FingerModelConfig)
+
+
+METRICS = {
+    "rms_joint_error_rad": "RMS joint tracking error over the trial, rad",
+    "max_joint_error_rad": "peak absolute joint tracking error, rad",
+    "rms_command_Nm": "RMS joint torque command, N m",
+}
+
+
+class FingerExperiment:
+    name = "finger"
+    metrics = METRICS
+    primary_metric = "rms_joint_error_rad"
+
+    def __init__(self, cfg: FingerConfig):
+        self.cfg = cfg
+        task, dt = cfg.task, cfg.plant.control_dt
+        a, b = math.radians(task.theta_start_deg), math.radians(task.theta_end_deg)
+        traj = concatenate([
+            hold(a, 0.0, task.hold_before),
+            quintic(a, b, task.hold_before, task.move_time),
+            hold(b, task.hold_before + task.move_time, task.hold_after),
+        ])
+        self.t = time_grid(task.duration, dt)
+        q, qd, _ = traj.evaluate(self.t)
+        self.theta_d, self.omega_d = q[:, 0], qd[:, 0]
+        qf = make_qfilter(cfg.learner.q_filter, 1.0 / dt, "learner")
+        if cfg.learner.name == "norm_optimal":
+            m, g = cfg.model, cfg.controller
+            G = lifted_closed_loop(m.joint_inertia, m.viscous_friction, g.kP, g.kD, dt, self.t.size)
+            self.learner = NormOptimalLearner(cfg.learner, (self.t.size, 1), qf, G=G)
+        else:
+            self.learner = PDTypeLearner(cfg.learner, (self.t.size, 1), qf)
+
+    def run_trial(self, memory, k: int, rng: np.random.Generator) -> TrialRecord:
+        c, g = self.cfg.plant, self.cfg.controller
+        n = self.t.size
+        ff = memory[self.learner.key][:, 0]
+        rig = SingleFingerRig(c, self.theta_d[0])
+        noise = rng.normal(0.0, c.torque_noise_std, size=n) if c.torque_noise_std > 0 else np.zeros(n)
+        meas, true, u, applied = (np.zeros(n) for _ in range(4))
+        for i in range(n):
+            meas[i], w = rig.encoder()
+            true[i] = rig.true_state()[0]
+            u[i] = g.kP * (self.theta_d[i] - meas[i]) + g.kD * (self.omega_d[i] - w) + ff[i]
+            if i < n - 1:
+                applied[i] = rig.step(u[i], noise[i])
+        applied[-1] = applied[-2]
+        err = self.theta_d - meas
+        true_err = self.theta_d - true
+        finite = bool(np.all(np.isfinite(true_err)))
+        metrics = {
+            "rms_joint_error_rad": float(np.sqrt(np.mean(true_err**2))) if finite else math.inf,
+            "max_joint_error_rad": float(np.max(np.abs(true_err))) if finite else math.inf,
+            "rms_command_Nm": float(np.sqrt(np.mean(u**2))),
+        }
+        return TrialRecord(
+            t=self.t,
+            signals={
+                "desired": self.theta_d[:, None], "actual": true[:, None], "measured": meas[:, None],
+                "command": u[:, None], "applied_torque": applied[:, None], "feedforward": ff[:, None],
+                "error": err[:, None],
+            },
+            metrics=metrics,
+            info={"units": {"desired": "rad", "actual": "rad", "measured": "rad", "command": "N m",
+                            "applied_torque": "N m", "feedforward": "N m", "error": "rad"},
+                  "channel_names": {name: ["joint"] for name in ("desired", "actual", "measured", "command",
+                                                            "applied_torque", "feedforward", "error")}},
+        )
+
+
+def build(cfg: DictConfig) -> FingerExperiment:
+    keys = ("plant", "task", "controller", "learner", "model")
+    sections = {key: cfg.get(key) for key in keys if cfg.get(key) is not None}
+    return FingerExperiment(_typed(sections))
+
+
+def _typed(sections: dict) -> FingerConfig:
+    # Validate each section separately so an error names the user's key (e.g. learner.kLP), not a wrapper.
+    return FingerConfig(
+        plant=typed_section(sections.get("plant"), FingerRigConfig, "plant"),
+        task=typed_section(sections.get("task"), FingerTaskConfig, "task"),
+        controller=typed_section(sections.get("controller"), PDGains, "controller"),
+        learner=typed_section(sections.get("learner"), PDLearnerConfig, "learner"),
+        model=typed_section(sections.get("model"), FingerModelConfig, "model"),
+    )

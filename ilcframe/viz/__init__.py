@@ -1,1 +1,0 @@
-"""ilcframe.viz: figures of rig states and results (matplotlib, Agg)."""

@@ -1,0 +1,162 @@
+"""The planner's plan as the learner's :class:`~ilcframe.wholearm.campaign.reference.Reference` (issue 4 -> 5).
+
+Where the plan comes from (``reference.plan``):
+
+- ``file: <stem>``: a plan made by ``python -m ilcframe.plan task=...`` (``<stem>.json`` + ``<stem>.npz``), loaded
+  with :func:`ilcframe.wholearm.planning.plan_file.load_plan`, which refuses a plan made for another rig or object
+  config;
+- ``file: null``: planned now from the composed ``task`` and ``planner`` sections on the experiment's ``rig`` and
+  ``object`` (:func:`ilcframe.wholearm.planning.planner.plan_task`, seeded: the same configs give the same plan). With a
+  ``cache_dir`` the plan is saved there under a key hashing the task, planner, rig and object configs and the
+  planner's source code, so resumed runs and sweep jobs load it instead of planning again.
+
+Conversion (Plan field -> Reference field): ``velocity_finger``, ``theta_v`` -> ``theta_V``, ``thetadot_v`` ->
+``thetadot_V``, ``tau_trial1`` / ``tau_trial2`` -> ``tau_T_first`` / ``tau_T_second``, ``tau_range`` -> ``tau_lo``,
+``tau_hi``, ``manipulation_mode`` -> ``mode`` (same order: quasi-static, dynamic, caging), ``object_pose`` ->
+``pose_d``; the bundle's ``details["theta"]`` -> ``theta_plan`` (start configuration: its first row and the first
+pose), ``info["goal_pose"]`` -> ``goal_pose``.
+
+The constant-torque windows are not a plan field; they are recovered from the plan's own rule (the torque is held at
+the dynamic push's constant c in the dynamic part and up to ``dynamic_lead_s`` before it): each run of dynamic
+samples whose trial-1 and trial-2 torques are constant, extended backwards over the samples of the same torque
+finger that hold the same two constants.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import logging
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from omegaconf import DictConfig, OmegaConf
+
+from ilcframe.errors import PlanMismatchError
+from ilcframe.experiment import typed_section
+from ilcframe.wholearm.campaign.reference import DYNAMIC, MODES, Reference, true_runs
+from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PlanSourceConfig:
+    """``file``: a plan file stem (or its .json); null plans now. ``cache_dir``: where plans made now are kept
+    (relative to the working directory; null: no cache)."""
+
+    file: str | None = None
+    cache_dir: str | None = "trials/plans/cache"
+
+
+def _normal(name: str) -> str:
+    return name.replace("-", "_").replace(" ", "_")
+
+
+def constant_windows(V: np.ndarray, mode: np.ndarray, tau1: np.ndarray, tau2: np.ndarray) -> np.ndarray:
+    """(N,) bool: the constant-torque windows of a plan (module docstring)."""
+    mask = np.zeros(len(V), dtype=bool)
+    for run in true_runs(mode == DYNAMIC):
+        c1, c2 = tau1[run.start], tau2[run.start]
+        same = (tau1[run] == c1) & (tau2[run] == c2) & (V[run] == V[run.start])
+        if not same.all():
+            continue
+        start = run.start
+        while start > 0 and tau1[start - 1] == c1 and tau2[start - 1] == c2 and V[start - 1] == V[run.start]:
+            start -= 1
+        mask[start : run.stop] = True
+    return mask
+
+
+def reference_from_bundle(bundle: Any, source: str) -> Reference:
+    """Convert a :class:`~ilcframe.wholearm.planning.plan_file.PlanBundle` (module docstring)."""
+    from ilcframe.wholearm.planning.manipulation_modes import MANIPULATION_MODES
+
+    if [_normal(m) for m in MANIPULATION_MODES] != list(MODES):
+        raise PlanMismatchError(f"the planner's manipulation modes {MANIPULATION_MODES} are not {MODES} in order")
+    p = bundle.plan
+    n = len(p.t)
+    V = np.asarray(p.velocity_finger, dtype=np.int64)
+    mode = np.asarray(p.manipulation_mode, dtype=np.int64)
+    tau1, tau2 = np.asarray(p.tau_trial1, float), np.asarray(p.tau_trial2, float)
+    theta = bundle.details.get("theta")
+    if theta is None:
+        raise PlanMismatchError(f"plan {source} has no details['theta'] (planned joint angles); re-plan it")
+    theta = np.asarray(theta, dtype=float)
+    goal = bundle.info.get("goal_pose")
+    goal = np.asarray(p.object_pose[-1] if goal is None else goal, dtype=float)
+    return Reference(
+        t=np.asarray(p.t, float),
+        velocity_finger=V,
+        theta_V=np.asarray(p.theta_v, float),
+        thetadot_V=np.asarray(p.thetadot_v, float),
+        tau_T_first=tau1,
+        tau_T_second=tau2,
+        tau_lo=np.asarray(p.tau_range, float)[:, 0],
+        tau_hi=np.asarray(p.tau_range, float)[:, 1],
+        mode=mode,
+        constant_torque=constant_windows(V, mode, tau1, tau2),
+        pose_d=np.asarray(p.object_pose, float),
+        theta_plan=theta.reshape(n, 2),
+        theta0=theta[0].copy(),
+        pose0=np.asarray(p.object_pose[0], float).copy(),
+        goal_pose=goal,
+        source=source,
+    )
+
+
+def _section(cfg: DictConfig, key: str) -> Any:
+    node = cfg.get(key)
+    return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
+
+
+def _planner_source_digest() -> str:
+    """sha256 of the planner's sources and of the whole-arm mechanics it plans with (contacts, eq. 1, torque range)."""
+    import ilcframe.wholearm.mechanics as mechanics
+    import ilcframe.wholearm.planning as planning
+
+    h = hashlib.sha256()
+    for pkg in (planning, mechanics):
+        for f in sorted(Path(pkg.__path__[0]).glob("*.py")):
+            h.update(f"{pkg.__name__}.{f.name}".encode())
+            h.update(f.read_bytes())
+    return h.hexdigest()
+
+
+def cache_key(task: Any, planner: Any, rig: RigConfig, obj: ObjectConfig) -> str:
+    """sha256 over the task, planner, rig and object configs and the planner's and whole-arm mechanics' sources."""
+    blob = json.dumps(
+        [dataclasses.asdict(x) for x in (task, planner, rig, obj)] + [_planner_source_digest()],
+        sort_keys=True,
+        default=str,
+    )
+    return hashlib.sha256(blob.encode()).hexdigest()
+
+
+def plan_reference(cfg: DictConfig, src: PlanSourceConfig, rig: RigConfig, obj: ObjectConfig) -> Reference:
+    """The reference of the configured plan (module docstring)."""
+    from ilcframe.wholearm.planning.plan_file import load_plan, save_plan
+
+    if src.file:
+        bundle = load_plan(src.file, rig, obj)
+        return reference_from_bundle(bundle, f"plan file {src.file}")
+    from ilcframe.wholearm.planning.config import PlannerConfig, TaskConfig
+    from ilcframe.wholearm.planning.planner import plan_task
+
+    task = typed_section(_section(cfg, "task"), TaskConfig, "task")
+    planner = typed_section(_section(cfg, "planner"), PlannerConfig, "planner")
+    if src.cache_dir is None:
+        bundle = plan_task(task, planner, dataclasses.asdict(rig), dataclasses.asdict(obj))
+        return reference_from_bundle(bundle, f"task {task.name} (planned, seed {planner.search.seed})")
+    key = cache_key(task, planner, rig, obj)
+    stem = Path(src.cache_dir) / f"{task.name}-{key[:16]}" / "plan"
+    if stem.with_suffix(".json").is_file():
+        bundle = load_plan(stem, rig, obj)
+    else:
+        bundle = plan_task(task, planner, dataclasses.asdict(rig), dataclasses.asdict(obj))
+        save_plan(bundle, stem)
+        log.info("planned task %s; plan cached in %s", task.name, stem.parent)
+    return reference_from_bundle(bundle, f"task {task.name} (seed {planner.search.seed}, {stem})")

@@ -1,0 +1,90 @@
+"""``python -m ilcframe.plan task=<name> [overrides]``: plan a whole-arm task and save the plan with its
+figures.
+
+Composes ``conf/plan.yaml`` with Hydra (groups ``task`` = ``conf/task/*.yaml``, ``planner`` =
+``conf/planner/*.yaml``), plans with :func:`ilcframe.wholearm.planning.planner.plan_task` and writes to ``out_dir``
+(default ``trials/plans/<task>``): ``plan.json`` + ``plan.npz`` (:mod:`ilcframe.wholearm.planning.plan_file`) and,
+unless ``figures=false``, ``network.png``, ``contact_states.png`` and ``torque_range.png``
+(:mod:`ilcframe.wholearm.planning.figures`). Examples::
+
+    python -m ilcframe.plan task=asym_hexagon
+    python -m ilcframe.plan task=regular_hexagon planner.search.seed=7 out_dir=/tmp/reg7
+    python -m ilcframe.plan task=asym_hexagon planner=fast +object_overrides.mass_kg=0.4
+
+The rig and object are the configs ``rig/<task.rig>`` and ``object/<task.object>`` on Hydra's search path (the
+package's and any ``hydra.searchpath=[file:///your/dir]``) with
+``rig_overrides`` / ``object_overrides`` merged on top; the plan records the result and its hashes, and
+:func:`~ilcframe.wholearm.planning.plan_file.load_plan` refuses it for any other rig or object. A task without a plan
+in its budget exits with status 2 and the planner's explanation
+(:class:`~ilcframe.errors.InfeasiblePlanError`).
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from ilcframe.config.store import conf_dir, register_schemas
+from ilcframe.errors import IlcError
+from ilcframe.experiment import typed_section
+from ilcframe.wholearm.planning.config import PlannerConfig, TaskConfig
+from ilcframe.wholearm.planning.task import load_group
+
+log = logging.getLogger("ilcframe.plan")
+
+
+def run(cfg: DictConfig) -> Path:
+    """Plan the composed config and write the files; returns the plan's JSON path."""
+    from ilcframe.wholearm.planning.figures import write_figures
+    from ilcframe.wholearm.planning.plan_file import save_plan
+    from ilcframe.wholearm.planning.planner import plan_task
+
+    task = typed_section(cfg.task, TaskConfig, "task")
+    planner = typed_section(cfg.planner, PlannerConfig, "planner")
+    rig = OmegaConf.merge(load_group("rig", task.rig), cfg.get("rig_overrides") or {})
+    obj = OmegaConf.merge(load_group("object", task.object), cfg.get("object_overrides") or {})
+    bundle = plan_task(task, planner, rig, obj)
+    out = Path(cfg.out_dir)
+    jpath, npath = save_plan(bundle, out / "plan")
+    log.info("plan written to %s and %s", jpath, npath)
+    if cfg.get("figures", True):
+        for p in write_figures(bundle, out):
+            log.info("figure %s", p)
+    s = bundle.info["search"]
+    log.info(
+        "%s: %d subgoals generated (%d on the path), %d control-mode switches at %s s, planning %.2f s",
+        task.name,
+        s["subgoals"],
+        len(bundle.info["subgoals"]),
+        bundle.info["n_switches"],
+        [round(float(t), 2) for t in bundle.plan.switch_times],
+        bundle.info["planning_time_s"],
+    )
+    return jpath
+
+
+def _task(cfg: DictConfig) -> None:
+    try:
+        run(cfg)
+    except IlcError as e:
+        log.error("%s: %s", type(e).__name__, e)
+        sys.exit(2)
+
+
+def main() -> None:
+    """The ``python -m ilcframe.plan`` command (Hydra's command line: overrides, ``hydra.searchpath=[...]``)."""
+    try:
+        config_path = str(conf_dir())
+        register_schemas()
+    except IlcError as e:
+        print(f"error: {e}", file=sys.stderr)
+        sys.exit(2)
+    hydra.main(config_path=config_path, config_name="plan", version_base="1.3")(_task)()
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,206 @@
+"""Config schemas of the contact-state planner: the task (``conf/task/*.yaml``) and the planner
+(``conf/planner/*.yaml``), converted with :func:`ilcframe.experiment.typed_section`.
+
+Angles in the configs are in degrees and say so in their names; everything is converted to radians at use.
+A *grasp* here is the object resting on one of its edges on the floor at a given x, both fingers rotated in
+from the vertical until they touch it (:func:`ilcframe.wholearm.mechanics.grasp.held_configuration`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ilcframe.experiment import check
+from ilcframe.wholearm.mechanics.modes import TIE_BREAKS
+
+FINGER_INDEX = {"left": 0, "right": 1}
+#: tie-break strategies of eqs. 4-5 the planner accepts: the mechanics module's, plus "search" (on a tie the
+#: planner draws either finger, so the network explores both assignments)
+PLANNER_TIE_BREAKS = (*TIE_BREAKS, "search")
+
+
+@dataclass(frozen=True)
+class GraspConfig:
+    """The object resting on ``rest_edge`` (edge i: vertex i to i+1), its frame origin at x = ``x_m``."""
+
+    rest_edge: int = 4
+    x_m: float = 0.0
+
+
+@dataclass(frozen=True)
+class GoalConfig(GraspConfig):
+    """G_goal: the object resting on ``rest_edge`` at ``x_m``, then turned by ``tilt_deg`` about one end of
+    that edge (CCW > 0 about the edge's first vertex, CW < 0 about its second: the vertex that stays on the
+    floor), within tolerances; optionally a minimum number of control-mode swaps on the way."""
+
+    tilt_deg: float = 0.0
+    tol_position_m: float = 0.005
+    tol_orientation_deg: float = 2.0
+    #: the path must swap the fingers' control modes at least this often (the task's learning needs a swap)
+    min_mode_switches: int = 0
+
+    def __post_init__(self) -> None:
+        check(self.tol_position_m > 0, "tol_position_m", f"must be > 0, got {self.tol_position_m}")
+        check(
+            self.tol_orientation_deg > 0,
+            "tol_orientation_deg",
+            f"must be > 0, got {self.tol_orientation_deg}",
+        )
+        check(self.min_mode_switches >= 0, "min_mode_switches", "must be >= 0")
+        check(-90 < self.tilt_deg < 90, "tilt_deg", f"must be in (-90, 90), got {self.tilt_deg}")
+
+
+@dataclass(frozen=True)
+class TaskConfig:
+    """A manipulation task: rig and object config names, G_init, G_goal, the time grid of the references."""
+
+    name: str = "task"
+    rig: str = "two_finger"
+    object: str = "asym_hexagon"
+    initial: GraspConfig = field(default_factory=GraspConfig)
+    goal: GoalConfig = field(default_factory=GoalConfig)
+    #: the velocity-controlled finger at G_init (the paper: left)
+    initial_velocity_finger: str = "left"
+    duration_s: float = 6.01
+    dt_s: float = 0.01
+
+    def __post_init__(self) -> None:
+        check(
+            self.initial_velocity_finger in FINGER_INDEX,
+            "initial_velocity_finger",
+            repr(self.initial_velocity_finger),
+            "left, right",
+        )
+        check(self.duration_s > 0, "duration_s", f"must be > 0, got {self.duration_s}")
+        check(0 < self.dt_s < self.duration_s, "dt_s", f"must be in (0, duration_s), got {self.dt_s}")
+
+
+@dataclass(frozen=True)
+class SearchConfig:
+    """Phase 1: the randomized subgoal network (seeded, budgeted)."""
+
+    seed: int = 0
+    max_subgoals: int = 400
+    max_expansions: int = 3000
+    max_time_s: float = 30.0
+    #: theta_V step of a motion and the bisection tolerance of its events
+    step_deg: float = 0.5
+    event_tol_deg: float = 1e-4
+    #: random travel of one motion, uniform in [min, max]
+    travel_min_deg: float = 2.0
+    travel_max_deg: float = 40.0
+    #: probability of expanding the subgoal nearest the goal instead of a uniformly drawn one
+    goal_bias: float = 0.2
+    #: eqs. 4-5 tie-break ("search": either finger, drawn at random)
+    tie_break: str = "keep"
+    #: a new contact is an overlap deeper than this (m); the motion stops just before it
+    penetration_tol_m: float = 1e-5
+    #: a configuration within this (max-norm of q) of a subgoal with the same contact state is a duplicate
+    duplicate_tol: float = 1e-4
+    #: attempts to find a startable motion from one drawn subgoal
+    tries_per_expansion: int = 8
+    #: also draw 3-contact torque-held motions (the torque finger's exact equilibrium torque selects the
+    #: configuration; stable ones only). Off by default: their range is a single torque, so open loop they
+    #: rarely reproduce (the object stays where a 4-contact state holds it), though learning could fix that
+    torque_held_motions: bool = False
+    #: probability that an expansion is a simulated dynamic push / caging release instead of a quasi-static
+    #: motion
+    sim_probability: float = 0.25
+    #: ... raised to this where caging is possible (one environment vertex, gravity turning the object)
+    caging_probability: float = 0.6
+    #: a push goes beyond the torque range by U[min, max] (N m); a release falls short of it by U[min,
+    #: release_max]
+    push_min_Nm: float = 0.05
+    push_max_Nm: float = 1.0
+    release_max_Nm: float = 0.3
+    #: the velocity finger's move during a simulated transition: |dtheta| <= this, over U[0.3, 1.0] s
+    sim_move_max_deg: float = 10.0
+    #: simulated transitions: settle within this after the move, else rejected
+    sim_max_settle_s: float = 1.5
+
+    def __post_init__(self) -> None:
+        check(self.max_subgoals >= 2, "max_subgoals", "must be >= 2")
+        check(self.max_expansions >= 1, "max_expansions", "must be >= 1")
+        check(self.max_time_s > 0, "max_time_s", "must be > 0")
+        check(self.step_deg > 0, "step_deg", "must be > 0")
+        check(0 < self.event_tol_deg < self.step_deg, "event_tol_deg", "must be in (0, step_deg)")
+        check(
+            0 < self.travel_min_deg <= self.travel_max_deg,
+            "travel_min_deg",
+            "needs 0 < min <= travel_max_deg",
+        )
+        check(0 <= self.goal_bias < 1, "goal_bias", "must be in [0, 1)")
+        check(
+            self.tie_break in PLANNER_TIE_BREAKS,
+            "tie_break",
+            repr(self.tie_break),
+            ", ".join(PLANNER_TIE_BREAKS),
+        )
+        check(self.penetration_tol_m > 0, "penetration_tol_m", "must be > 0")
+        check(self.tries_per_expansion >= 1, "tries_per_expansion", "must be >= 1")
+        check(0 <= self.sim_probability <= 1, "sim_probability", "must be in [0, 1]")
+        check(0 <= self.caging_probability <= 1, "caging_probability", "must be in [0, 1]")
+        check(0 < self.push_min_Nm <= self.push_max_Nm, "push_min_Nm", "needs 0 < push_min_Nm <= push_max_Nm")
+        check(self.release_max_Nm >= self.push_min_Nm, "release_max_Nm", "must be >= push_min_Nm")
+        check(self.sim_move_max_deg >= 0, "sim_move_max_deg", "must be >= 0")
+        check(self.sim_max_settle_s > 0, "sim_max_settle_s", "must be > 0")
+
+
+@dataclass(frozen=True)
+class ReferenceConfig:
+    """Phase 2: timing of the velocity finger's quintics, torque references, manipulation modes."""
+
+    #: the new velocity finger stays still this long after each switch (and at the start)
+    hold_after_switch_s: float = 0.25
+    #: the plan ends with the object at rest this long
+    final_hold_s: float = 0.2
+    #: no quintic is shorter than this
+    min_segment_s: float = 0.3
+    #: the time of a quintic is proportional to |d theta_V| + weight * |d phi_object| (rad) of its motion
+    object_rotation_weight: float = 1.0
+    #: trial 1's torque: tau_min + fraction * min(width, width_cap) of the torque range; trial 2's fraction
+    #: differs
+    trial1_fraction: float = 0.5
+    trial2_fraction: float = 0.3
+    width_cap_Nm: float = 0.6
+    #: trial 2 differs from trial 1 by this (N m) where the range is degenerate (the two fractions coincide),
+    #: and by this beyond trial 1's constant in dynamic / caging parts
+    trial2_offset_Nm: float = 0.05
+    #: caging: the torque finger applies this much less than its range's releasing end (N m)
+    caging_margin_Nm: float = 0.02
+    #: before a dynamic transition the torque is held at the push's constant for up to this long (the paper:
+    #: 0.88 s)
+    dynamic_lead_s: float = 0.5
+    #: label quasi-static samples caging where gravity turns the object about its single environment vertex in
+    #: the planned direction and the environment and the velocity finger hold it without the torque finger
+    prefer_caging: bool = True
+    #: a rotation slower than this (rad/s) does not count as gravity-driven turning
+    caging_min_rate_radps: float = 0.05
+    #: shorter caging stretches (s) stay quasi-static
+    caging_min_s: float = 0.1
+
+    def __post_init__(self) -> None:
+        check(self.hold_after_switch_s > 0, "hold_after_switch_s", "must be > 0")
+        check(self.final_hold_s >= 0, "final_hold_s", "must be >= 0")
+        check(self.min_segment_s > 0, "min_segment_s", "must be > 0")
+        check(0 < self.trial1_fraction < 1, "trial1_fraction", "must be in (0, 1)")
+        check(0 < self.trial2_fraction < 1, "trial2_fraction", "must be in (0, 1)")
+        check(
+            self.trial1_fraction != self.trial2_fraction,
+            "trial2_fraction",
+            "must differ from trial1_fraction",
+        )
+        check(self.width_cap_Nm > 0, "width_cap_Nm", "must be > 0")
+        check(self.trial2_offset_Nm > 0, "trial2_offset_Nm", "must be > 0")
+        check(self.caging_margin_Nm > 0, "caging_margin_Nm", "must be > 0")
+        check(self.caging_min_s >= 0, "caging_min_s", "must be >= 0")
+        check(self.dynamic_lead_s >= 0, "dynamic_lead_s", "must be >= 0")
+
+
+@dataclass(frozen=True)
+class PlannerConfig:
+    """The whole planner: phase 1 search and phase 2 references."""
+
+    name: str = "default"
+    search: SearchConfig = field(default_factory=SearchConfig)
+    reference: ReferenceConfig = field(default_factory=ReferenceConfig)

@@ -1,0 +1,170 @@
+"""The contact-state planner end to end: phase 1 (network), control modes, phase 2 (references), the plan.
+
+    setup = setup_task(task)                    G_init, G_goal pose, layouts (ilcframe.wholearm.planning.task)
+    network = SubgoalSearch(...).run(...)       phase 1 (ilcframe.wholearm.planning.subgoals)
+    path = shortcut(network.path(), ...)        detours on one contact family cut (ilcframe.wholearm.planning.shortcut)
+    sequence = build_sequence(path)             runs of one velocity finger (ilcframe.wholearm.planning.sequence)
+    samples = ReferenceBuilder(...).build(...)  phase 2 on the grid (ilcframe.wholearm.planning.references)
+    modes, tau_1, tau_2 = assign_modes(...)     manipulation modes, trial-1/2 torques
+    (ilcframe.wholearm.planning.manipulation_modes)
+
+:func:`plan_task` returns a :class:`~ilcframe.wholearm.planning.plan_file.PlanBundle`; ``python -m ilcframe.plan``
+saves it with its figures.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import time
+from typing import Any
+
+import numpy as np
+
+from ilcframe.errors import ConfigError
+from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
+from ilcframe.wholearm.planning.config import FINGER_INDEX, PlannerConfig, TaskConfig
+from ilcframe.wholearm.planning.dynamic import SimMotion
+from ilcframe.wholearm.planning.manipulation_modes import assign_modes
+from ilcframe.wholearm.planning.mechanics import Mechanics
+from ilcframe.wholearm.planning.motion import Follower
+from ilcframe.wholearm.planning.plan_file import Plan, PlanBundle, config_dict, config_hash, feature_row
+from ilcframe.wholearm.planning.references import ReferenceBuilder, Samples, schedule
+from ilcframe.wholearm.planning.sequence import Sequence, build_sequence
+from ilcframe.wholearm.planning.shortcut import shortcut
+from ilcframe.wholearm.planning.subgoals import GoalTest, Network, SubgoalSearch, motion_settings
+from ilcframe.wholearm.planning.task import TaskSetup, setup_task
+
+log = logging.getLogger(__name__)
+#: ``details["kind_code"]`` indexes this: how each sample was made (hold, quintic, simulated push / release)
+PIECE_KINDS = ("hold", "quasi-static", "dynamic", "caging")
+
+
+def mechanics_for(setup: TaskSetup, cfg: PlannerConfig) -> Mechanics:
+    """The planner's model; the "search" tie-break uses "keep" inside the mechanics module."""
+    tie = cfg.search.tie_break if cfg.search.tie_break != "search" else "keep"
+    return Mechanics(setup.rig, setup.obj, tie_break=tie)
+
+
+def search(setup: TaskSetup, cfg: PlannerConfig, mech: Mechanics | None = None) -> Network:
+    """Phase 1 for the task (raises InfeasiblePlanError without a plan)."""
+    mech = mech or mechanics_for(setup, cfg)
+    g = setup.task.goal
+    goal = GoalTest(setup.goal_pose, g.tol_position_m, np.deg2rad(g.tol_orientation_deg))
+    if goal(setup.q_init) <= 1.0 and g.min_mode_switches == 0:
+        raise ConfigError(
+            "task.goal",
+            "G_init already lies within the goal tolerance: there is nothing to plan",
+            "a goal pose outside tol_position_m / tol_orientation_deg of the start",
+        )
+    s = SubgoalSearch(
+        mech,
+        cfg.search,
+        goal,
+        g.min_mode_switches,
+        dt=setup.task.dt_s,
+        hold_s=cfg.reference.hold_after_switch_s,
+    )
+    return s.run(setup.q_init, setup.V0)
+
+
+def plan_task(
+    task: TaskConfig, cfg: PlannerConfig, rig_section: Any = None, object_section: Any = None
+) -> PlanBundle:
+    """Plan ``task`` with ``cfg`` (rig / object sections default to the configs the task names)."""
+    t0 = time.perf_counter()
+    setup = setup_task(task, rig_section, object_section)
+    mech = mechanics_for(setup, cfg)
+    net = search(setup, cfg, mech)
+    path = shortcut(net.path(), Follower(mech, motion_settings(cfg.search)))
+    seq = build_sequence(path, setup.V0, cfg.reference.object_rotation_weight)
+    pieces = schedule(seq, task.duration_s, task.dt_s, cfg.reference)
+    smp = ReferenceBuilder(mech, seq, task.dt_s).build(pieces)
+    mode, tau1, tau2 = assign_modes(mech, seq, smp, cfg.reference)
+    plan = make_plan(smp, mode, tau1, tau2)
+    info = plan_info(setup, cfg, net, seq, smp, time.perf_counter() - t0)
+    details = {
+        "theta": smp.q[:, :2].copy(),
+        "qdot": smp.qdot,
+        "edge": smp.edge,
+        "kind_code": np.array([PIECE_KINDS.index(k) for k in smp.kind], dtype=np.int8),
+        "subgoal_time": smp.subgoal_time,
+        "subgoal_q": np.array([s.q for s in seq.path]),
+    }
+    log.info(
+        "plan for task %s: %d subgoals on the path, %d switches", task.name, len(seq.path), seq.n_switches
+    )
+    return PlanBundle(plan, info, details)
+
+
+def make_plan(smp: Samples, mode: np.ndarray, tau1: np.ndarray, tau2: np.ndarray) -> Plan:
+    V = smp.V.astype(np.int8)
+    switches = np.flatnonzero(np.diff(V) != 0) + 1
+    return Plan(
+        t=smp.t,
+        velocity_finger=V,
+        theta_v=smp.theta_v,
+        thetadot_v=smp.thetadot_v,
+        tau_trial1=tau1,
+        tau_trial2=tau2,
+        tau_range=smp.tau_range,
+        manipulation_mode=mode.astype(np.int8),
+        object_pose=smp.q[:, 2:5].copy(),
+        switch_times=smp.t[switches],
+    )
+
+
+def plan_info(
+    setup: TaskSetup, cfg: PlannerConfig, net: Network, seq: Sequence, smp: Samples, elapsed: float
+) -> dict[str, Any]:
+    """The JSON metadata of a plan."""
+    subgoals = []
+    for k, s in enumerate(seq.path):
+        m = s.motion
+        entry = {
+            "network_index": s.index,
+            "event": s.event,
+            "velocity_finger": ("left", "right")[s.velocity_finger],
+            "q": s.q.tolist(),
+            "time_s": float(smp.subgoal_time[k]),
+            "contacts": [f.label() for f in s.touching],
+            "contact_state": [list(map(str, key)) for key in s.state],
+            "touching_features": [feature_row(f) for f in s.touching],
+            "kept_features": [] if m is None or isinstance(m, SimMotion) else [feature_row(f) for f in m.S],
+        }
+        if m is not None:
+            entry["motion"] = (
+                {"kind": m.event, "tau_Nm": m.action.tau, "duration_s": m.duration}
+                if isinstance(m, SimMotion)
+                else {"kind": m.kept.kind, "kept": [f.label() for f in m.S], "tau_Nm": m.kept.tau}
+            )
+        subgoals.append(entry)
+    return {
+        "task": dataclasses.asdict(setup.task),
+        "planner": dataclasses.asdict(cfg),
+        "rig_name": setup.rig.name,
+        "object_name": setup.obj.name,
+        "rig_config": config_dict(setup.rig_cfg, RigConfig),
+        "object_config": config_dict(setup.obj_cfg, ObjectConfig),
+        "rig_hash": config_hash(setup.rig_cfg, RigConfig),
+        "object_hash": config_hash(setup.obj_cfg, ObjectConfig),
+        "seed": cfg.search.seed,
+        "goal_pose": setup.goal_pose.tolist(),
+        "initial_velocity_finger": next(k for k, v in FINGER_INDEX.items() if v == setup.V0),
+        "subgoals": subgoals,
+        "switch_subgoals": seq.switch_subgoals(),
+        "n_switches": seq.n_switches,
+        "search": {
+            "subgoals": len(net.subgoals),
+            "contact_states": net.n_states(),
+            "expansions": net.expansions,
+            "elapsed_s": net.elapsed_s,
+            "events": dict(net.events),
+            "start_failures": dict(net.start_failures),
+        },
+        "network": [
+            {"parent": s.parent, "q": s.q.tolist(), "event": s.event, "velocity_finger": s.velocity_finger}
+            for s in net.subgoals
+        ],
+        "planning_time_s": elapsed,
+    }

@@ -1,0 +1,441 @@
+"""Phase 1 of the planner: the randomized subgoal network (SPEC §1 "Planner", seed 001 §V.B).
+
+    network = {G_init}
+    repeat until a subgoal reaches G_goal or the budget (subgoals, expansions, seconds) is spent:
+        pick a subgoal s: uniformly, or with probability ``goal_bias`` one of the 5 nearest the goal
+        with probability ``sim_probability`` (not on goal-biased draws): a simulated dynamic push or caging
+            release from s (:mod:`ilcframe.wholearm.planning.dynamic`); otherwise:
+        draw a kept contact set S among the contacts touching at s (|S| >= 4: eq. 1 determines the motion;
+            with ``torque_held_motions`` also |S| = 3, both fingers touching: a torque-held motion)
+        assign the velocity finger V for S by the rank rule of eqs. 4-5 (ties: ``tie_break``, relative to the
+            velocity finger that reached s)
+        draw a direction (+-1) and a travel (goal-biased: the startable motion whose first step approaches
+            the goal, drawn in proportion to the approach, full travel); the motion must start: eq. 1
+            determined, the released contacts open, the torque range of T = 1 - V non-empty
+        follow it (:mod:`ilcframe.wholearm.planning.motion`) until the contact state changes, equilibrium is lost, the
+            goal is reached or the travel is used up; its end (contacts closed exactly) is a new subgoal
+
+Every subgoal keeps the motion that reached it, so the network is a tree rooted at G_init; the path to the
+goal is unique and phase 2 re-traces it. The velocity finger of each motion is decided when the motion is
+made, so "the control modes between consecutive subgoals" are the motions' V. All randomness comes from one
+``np.random.default_rng(seed)``: the same seed and budget give the same network (unless ``max_time_s`` cuts
+it). Without a plan the search raises :class:`~ilcframe.errors.InfeasiblePlanError` naming what it explored
+(subgoals, contact states, how the motions ended, why motions could not start) and what blocked the subgoals
+nearest the goal.
+"""
+
+from __future__ import annotations
+
+import itertools
+import logging
+import time
+from collections import Counter
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ilcframe.errors import InfeasiblePlanError
+from ilcframe.wholearm.mechanics.contacts import contact_state, detect_contacts
+from ilcframe.wholearm.mechanics.scene import scene_of
+from ilcframe.wholearm.mechanics.statics import finger_gravity_term
+from ilcframe.wholearm.planning.config import SearchConfig
+from ilcframe.wholearm.planning.dynamic import SIM_KINDS, SimAction, SimMotion, SimSettings, TransitionSimulator
+from ilcframe.wholearm.planning.features import Feature, split
+from ilcframe.wholearm.planning.mechanics import Features, Mechanics
+from ilcframe.wholearm.planning.motion import BLOCKING_EVENTS, Follower, Kept, Motion, MotionSettings
+
+log = logging.getLogger(__name__)
+FINGER_NAMES = ("left", "right")
+#: a goal-biased expansion starts from one of this many subgoals nearest the goal
+GOAL_BIAS_POOL = 5
+#: a feature counts as closed at a subgoal within this gap (m): Newton's tolerance with room for rounding
+CLOSED_TOL_M = 1e-8
+
+
+@dataclass
+class Subgoal:
+    """One node. q (5,) configuration; ``touching`` every feature in contact there; ``state`` the mechanics
+    module's contact-state key; ``velocity_finger`` the V of the motion that reached it (the root: the task's
+    initial one); ``motion`` that motion (None at the root); ``goal_distance`` normalised (<= 1 inside the
+    goal)."""
+
+    index: int
+    q: np.ndarray
+    parent: int | None
+    event: str
+    velocity_finger: int
+    touching: Features
+    state: tuple
+    motion: Motion | SimMotion | None
+    goal_distance: float
+    swaps: int = 0
+    depth: int = 0
+
+
+@dataclass
+class Network:
+    """The grown network and what the search did."""
+
+    subgoals: list[Subgoal]
+    goal_index: int | None
+    expansions: int
+    elapsed_s: float
+    events: Counter = field(default_factory=Counter)
+    start_failures: Counter = field(default_factory=Counter)
+
+    def path(self) -> list[Subgoal]:
+        """Subgoals from G_init to the goal (raises if there is none)."""
+        if self.goal_index is None:
+            raise InfeasiblePlanError("the network has no goal subgoal")
+        out, i = [], self.goal_index
+        while i is not None:
+            out.append(self.subgoals[i])
+            i = self.subgoals[i].parent
+        return out[::-1]
+
+    def n_states(self) -> int:
+        return len({s.state for s in self.subgoals})
+
+
+def motion_settings(cfg: SearchConfig) -> MotionSettings:
+    """The motion settings of a search config (radians inside)."""
+    return MotionSettings(
+        step_rad=np.deg2rad(cfg.step_deg),
+        event_tol_rad=np.deg2rad(cfg.event_tol_deg),
+        penetration_tol_m=cfg.penetration_tol_m,
+    )
+
+
+class GoalTest:
+    """Normalised distance of a configuration's object pose from G_goal: max of |dx|, |dy| over the position
+    tolerance and |dphi| (wrapped) over the orientation tolerance; <= 1 means inside G_goal."""
+
+    def __init__(self, pose: np.ndarray, tol_position: float, tol_orientation: float):
+        self.pose = np.asarray(pose, dtype=float)
+        self.tol_p = tol_position
+        self.tol_o = tol_orientation
+
+    def __call__(self, q: np.ndarray) -> float:
+        d = q[2:5] - self.pose
+        dphi = (d[2] + np.pi) % (2 * np.pi) - np.pi
+        return float(max(abs(d[0]) / self.tol_p, abs(d[1]) / self.tol_p, abs(dphi) / self.tol_o))
+
+    def error(self, q: np.ndarray) -> tuple[float, float]:
+        """(position error (m), orientation error (rad)) of q's object pose."""
+        d = q[2:5] - self.pose
+        return float(np.hypot(d[0], d[1])), float(abs((d[2] + np.pi) % (2 * np.pi) - np.pi))
+
+
+def _no_shared_points(S: Features, mech: Mechanics, q: np.ndarray, tol: float) -> bool:
+    """A kept set must not hold two pairings of one touching point (a vertex-vertex touch is one contact)."""
+    pts = [mech.geo.contact(f, q).point for f in S]
+    return all(np.hypot(*(a - b)) > tol for a, b in itertools.combinations(pts, 2))
+
+
+class SubgoalSearch:
+    """Grows the network for one model, start and goal."""
+
+    def __init__(
+        self,
+        mech: Mechanics,
+        cfg: SearchConfig,
+        goal: GoalTest,
+        min_mode_switches: int = 0,
+        dt: float = 0.01,
+        hold_s: float = 0.25,
+        clock: Callable[[], float] = time.perf_counter,
+    ):
+        self.m = mech
+        self.cfg = cfg
+        self.goal = goal
+        self.min_switches = min_mode_switches
+        self.clock = clock
+        self.hold_s = hold_s
+        self.tol = mech.rig.mechanics.contact_tol_m
+        self.sim = TransitionSimulator(
+            mech,
+            SimSettings(dt=dt, max_settle_s=cfg.sim_max_settle_s, penetration_tol_m=cfg.penetration_tol_m),
+        )
+        self.follower = Follower(mech, motion_settings(cfg))
+
+    # ------------------------------------------------------------------------------------------ nodes
+    def make_subgoal(
+        self, index: int, q: np.ndarray, parent: Subgoal | None, event: str, V: int, motion: Motion | None
+    ) -> Subgoal:
+        q = self.close(q)
+        if isinstance(motion, Motion):  # the motion ends where its subgoal is
+            motion.path_q[-1] = q
+            motion.path_theta[-1] = q[V]
+        theta, pose = split(q)
+        contacts = detect_contacts(scene_of(self.m.rig, self.m.obj, theta, pose), self.tol)
+        swaps = 0 if parent is None else parent.swaps + int(V != parent.velocity_finger)
+        return Subgoal(
+            index=index,
+            q=np.array(q, dtype=float),
+            parent=None if parent is None else parent.index,
+            event=event,
+            velocity_finger=V,
+            touching=self.m.geo.touching(q, self.tol),
+            state=contact_state(contacts),
+            motion=motion,
+            goal_distance=self.goal(q),
+            swaps=swaps,
+            depth=0 if parent is None else parent.depth + 1,
+        )
+
+    def close(self, q: np.ndarray) -> np.ndarray:
+        """Close the contacts touching at q exactly: an event stops a motion up to ``penetration_tol_m`` into
+        its new contact, one contact more than eq. 1 needs, so all coordinates move (by about that much).
+        Unchanged if they cannot all be closed nearby."""
+        theta, pose = split(q)
+        contacts = detect_contacts(scene_of(self.m.rig, self.m.obj, theta, pose), self.tol)
+        p = self.m.close_all(tuple(Feature.of(c) for c in contacts), q)
+        if p.ok and np.max(np.abs(p.q - q)) < 1e-3:
+            return p.q
+        return np.array(q, dtype=float)
+
+    def _duplicate(self, sub: Subgoal, nodes: list[Subgoal]) -> bool:
+        return any(
+            n.state == sub.state and np.max(np.abs(n.q - sub.q)) < self.cfg.duplicate_tol for n in nodes
+        )
+
+    def closed(self, node: Subgoal) -> Features:
+        """The touching features that are exactly closed at the subgoal (|gap| <= ``CLOSED_TOL_M``): the only
+        ones a motion may keep or must open; a feature merely near (a travel that stopped short of a contact)
+        is left to the motion's penetration test, which turns it into a contact event."""
+        return tuple(f for f in node.touching if abs(self.m.geo.gap(f, node.q)) <= CLOSED_TOL_M)
+
+    def kept_sets(self, node: Subgoal) -> list[Features]:
+        """Candidate kept sets at a subgoal: subsets of its touching features with no shared points, of size
+        >= 4 (kinematic motions) or, with ``torque_held_motions``, 3 with both fingers touching."""
+        C = self.closed(node)
+        out = []
+        for k in range(3 if self.cfg.torque_held_motions else 4, len(C) + 1):
+            for S in itertools.combinations(C, k):
+                if k == 3 and {f.finger for f in S} & {0, 1} != {0, 1}:
+                    continue
+                if _no_shared_points(S, self.m, node.q, self.tol):
+                    out.append(tuple(S))
+        return out
+
+    # ------------------------------------------------------------------------------------------ one expansion
+    def draw_motion(
+        self, node: Subgoal, rng: np.random.Generator, failures: Counter
+    ) -> tuple[Kept, int, float] | None:
+        """A startable (kept, sign, travel) at ``node``, or None after ``tries_per_expansion`` attempts."""
+        sets = self.kept_sets(node)
+        if not sets:
+            failures["fewer_than_3_contacts"] += 1
+            return None
+        for _ in range(self.cfg.tries_per_expansion):
+            S = sets[int(rng.integers(len(sets)))]
+            asg = self.m.assignment(S, node.q, node.velocity_finger)
+            V = asg.velocity_finger
+            if asg.tie and self.cfg.tie_break == "search":
+                V = int(rng.integers(2))
+            sign = 1 if rng.random() < 0.5 else -1
+            travel = np.deg2rad(rng.uniform(self.cfg.travel_min_deg, self.cfg.travel_max_deg))
+            tau = None
+            if len(S) == 3:
+                if not any(f.finger == 1 - V for f in S):
+                    failures["torque_finger_free"] += 1
+                    continue
+                tau = self.m.equilibrium_torque(S, node.q, 1 - V)[0]
+                if not np.isfinite(tau):
+                    failures["singular"] += 1
+                    continue
+            kept = Kept(S, V, tau)
+            released = tuple(f for f in self.closed(node) if f not in S)
+            why = self.follower.start_problem(kept, node.q, sign, released)
+            if not why:
+                return kept, sign, travel
+            failures[why] += 1
+        return None
+
+    def draw_goal_motion(self, node: Subgoal, rng: np.random.Generator) -> tuple[Kept, int, float] | None:
+        """A goal-directed draw: among every startable (kept set, direction) at ``node``, one whose
+        first-order step lowers the goal distance, drawn with probability proportional to the decrease; with
+        the full travel."""
+        cands, gains = [], []
+        d0 = node.goal_distance
+        for S in self.kept_sets(node):
+            asg = self.m.assignment(S, node.q, node.velocity_finger)
+            fingers = (0, 1) if asg.tie and self.cfg.tie_break == "search" else (asg.velocity_finger,)
+            for V in fingers:
+                tau = None
+                if len(S) == 3:
+                    if not any(f.finger == 1 - V for f in S):
+                        continue
+                    tau = self.m.equilibrium_torque(S, node.q, 1 - V)[0]
+                    if not np.isfinite(tau):
+                        continue
+                kept = Kept(S, V, tau)
+                released = tuple(f for f in self.closed(node) if f not in S)
+                for sign in (1, -1):
+                    if self.follower.start_problem(kept, node.q, sign, released):
+                        continue
+                    step = self.follower._qdot(kept, node.q, float(sign)) * self.follower.s.step_rad
+                    gain = d0 - self.goal(node.q + step)
+                    if gain > 0:
+                        cands.append((kept, sign))
+                        gains.append(gain)
+        if not cands:
+            return None
+        p = np.asarray(gains) / np.sum(gains)
+        kept, sign = cands[int(rng.choice(len(cands), p=p))]
+        return kept, sign, np.deg2rad(self.cfg.travel_max_deg)
+
+    def caging_possible(self, node: Subgoal) -> bool:
+        """The object touches the environment at one of its vertices only, and gravity turns it about it."""
+        env = [f for f in node.touching if f.finger is None]
+        if not env or any(f.owner != "object" for f in env) or len({f.vertex for f in env}) != 1:
+            return False
+        pivot = self.m.geo.object_polygon(node.q)[env[0].vertex]
+        arm = self.m.geo.world_com(node.q) - pivot
+        return bool(
+            abs(arm[0] * self.m.rig.gravity[1] - arm[1] * self.m.rig.gravity[0]) * self.m.obj.mass > 1e-3
+        )
+
+    def draw_sim(self, node: Subgoal, rng: np.random.Generator, failures: Counter) -> SimAction | None:
+        """A dynamic push or a caging release from ``node`` (see :mod:`ilcframe.wholearm.planning.dynamic`)."""
+        cfg = self.cfg
+        C = self.closed(node)
+        p_release = cfg.caging_probability if self.caging_possible(node) else 0.5
+        kind = "release" if rng.random() < p_release else "push"
+        asg = self.m.assignment(C, node.q, node.velocity_finger)
+        V = int(rng.integers(2)) if asg.tie and cfg.tie_break == "search" else asg.velocity_finger
+        T = 1 - V
+        if not any(f.finger == T for f in C):
+            failures["sim_torque_finger_free"] += 1
+            return None
+        sgn = self.sim.push_sign(C, node.q, T)
+        tr = self.m.torque_range(C, node.q, T)
+        if tr.feasible:
+            lo, hi = tr.tau_min, tr.tau_max
+        else:  # no quasi-static range: start from the torque that only carries the finger's own weight
+            lo = hi = float(finger_gravity_term(self.m.rig, T, float(node.q[T])))
+        if kind == "push":
+            tau = (hi if sgn > 0 else lo) + sgn * rng.uniform(cfg.push_min_Nm, cfg.push_max_Nm)
+        else:
+            tau = (lo if sgn > 0 else hi) - sgn * rng.uniform(cfg.push_min_Nm, cfg.release_max_Nm)
+        lim = self.m.rig.tau_limit
+        dtheta = 0.0 if rng.random() < 0.4 else np.deg2rad(rng.uniform(-1, 1) * cfg.sim_move_max_deg)
+        return SimAction(
+            V, float(np.clip(tau, -lim, lim)), kind, self.hold_s, float(dtheta), float(rng.uniform(0.3, 1.0))
+        )
+
+    def run(self, q0: np.ndarray, V0: int) -> Network:
+        """Grow the network from G_init = q0 (5,) with velocity finger V0; InfeasiblePlanError on failure."""
+        cfg = self.cfg
+        rng = np.random.default_rng(cfg.seed)
+        t0 = self.clock()
+        root = self.make_subgoal(0, q0, None, "init", V0, None)
+        nodes = [root]
+        events: Counter = Counter()
+        failures: Counter = Counter()
+        expansions = 0
+        goal_index = 0 if root.goal_distance <= 1 and self.min_switches == 0 else None
+        while goal_index is None:
+            if (
+                len(nodes) >= cfg.max_subgoals
+                or expansions >= cfg.max_expansions
+                or self.clock() - t0 > cfg.max_time_s
+            ):
+                break
+            expansions += 1
+            biased = rng.random() < cfg.goal_bias
+            if biased:
+                near = sorted(nodes, key=lambda n: n.goal_distance)[:GOAL_BIAS_POOL]
+                w = (
+                    1.0 / (1.0 + np.array([n.depth for n in near], dtype=float)) ** 2
+                )  # shallow first: short paths
+                node = near[int(rng.choice(len(near), p=w / w.sum()))]
+            else:
+                node = nodes[int(rng.integers(len(nodes)))]
+            if not biased and rng.random() < cfg.sim_probability:
+                action = self.draw_sim(node, rng, failures)
+                if action is None:
+                    continue
+                motion = self.sim.run(node.q, self.closed(node), action)
+                events[motion.event] += 1
+                if motion.event not in SIM_KINDS.values():
+                    failures[motion.event] += 1
+                    continue
+                if motion.travel < 1e-3:
+                    failures["sim_no_change"] += 1
+                    continue
+                V = action.V
+            else:
+                drawn = (self.draw_goal_motion(node, rng) if biased else None) or self.draw_motion(
+                    node, rng, failures
+                )
+                if drawn is None:
+                    continue
+                kept, sign, travel = drawn
+                motion = self.follower.follow(kept, node.q, sign, travel, self.goal)
+                events[motion.event] += 1
+                if motion.travel < 10 * self.follower.s.event_tol_rad:
+                    failures[f"no_travel_{motion.event}"] += 1
+                    continue
+                V = kept.V
+            sub = self.make_subgoal(len(nodes), motion.q_end, node, motion.event, V, motion)
+            if self._duplicate(sub, nodes):
+                failures["duplicate"] += 1
+                continue
+            nodes.append(sub)
+            if sub.goal_distance <= 1.0 + 1e-9 and sub.swaps >= self.min_switches:
+                goal_index = sub.index
+        net = Network(nodes, goal_index, expansions, self.clock() - t0, events, failures)
+        if goal_index is None:
+            raise InfeasiblePlanError(self.failure_message(net))
+        log.info(
+            "phase 1: goal reached after %d expansions, %d subgoals, %.2f s",
+            expansions,
+            len(nodes),
+            net.elapsed_s,
+        )
+        return net
+
+    # ------------------------------------------------------------------------------------------ diagnostics
+    def failure_message(self, net: Network) -> str:
+        cfg = self.cfg
+        budget = []
+        if len(net.subgoals) >= cfg.max_subgoals:
+            budget.append(f"max_subgoals={cfg.max_subgoals}")
+        if net.expansions >= cfg.max_expansions:
+            budget.append(f"max_expansions={cfg.max_expansions}")
+        if net.elapsed_s > cfg.max_time_s:
+            budget.append(f"max_time_s={cfg.max_time_s}")
+        near = sorted(net.subgoals, key=lambda n: n.goal_distance)[:5]
+        best = near[0]
+        pos_err, ang_err = self.goal.error(best.q)
+        children: Counter = Counter()
+        for s in net.subgoals:
+            if s.parent in {n.index for n in near} and s.motion is not None:
+                children[s.motion.event] += 1
+        blocking = {k: v for k, v in net.events.items() if k in (*BLOCKING_EVENTS, "equilibrium_lost")}
+        reached_but_few_swaps = [s for s in net.subgoals if s.goal_distance <= 1.0]
+        lines = [
+            f"no plan from G_init to G_goal within the budget ({', '.join(budget) or 'budget'}; "
+            f"seed {cfg.seed}).",
+            f"explored: {len(net.subgoals)} subgoals in {net.n_states()} contact states from "
+            f"{net.expansions} "
+            f"expansions in {net.elapsed_s:.1f} s; motions ended by {dict(net.events)}; "
+            f"motions that could not start: {dict(net.start_failures)}.",
+            f"closest subgoal #{best.index}: object {pos_err * 1e3:.1f} mm and {np.rad2deg(ang_err):.1f} deg "
+            f"from the goal (normalised distance {best.goal_distance:.2f}), contacts "
+            f"{[f.label() for f in best.touching]}.",
+            f"blocking constraints along the motions: {blocking or 'none'}; motions out of the 5 subgoals "
+            f"nearest the goal ended by {dict(children) or 'nothing (no startable motion)'}.",
+        ]
+        if reached_but_few_swaps:
+            lines.append(
+                f"{len(reached_but_few_swaps)} subgoal(s) reached the goal pose but with fewer than the "
+                f"required "
+                f"{self.min_switches} control-mode swap(s) (goal.min_mode_switches)."
+            )
+        lines.append(
+            "raise planner.search budgets, try another planner.search.seed, or relax the goal tolerances."
+        )
+        return "\n".join(lines)

@@ -1,0 +1,113 @@
+"""A task's mechanics set-up: the rig and object layouts it names, G_init and the goal pose (SPEC §1
+"Planner").
+
+Rig and object configs are the options ``rig/<task.rig>`` and ``object/<task.object>`` on Hydra's search path
+(the package's ``conf/`` and the user's config directories); a caller may
+pass its own (already composed) sections instead, e.g. a Hydra config with overrides. G_init is
+:func:`~ilcframe.wholearm.mechanics.grasp.held_configuration` on ``task.initial`` (the object resting on an edge
+on the floor, both fingers rotated in from the vertical until they touch it); the goal pose is the object
+resting on ``task.goal.rest_edge`` at ``task.goal.x_m``
+(:func:`~ilcframe.wholearm.mechanics.grasp.resting_pose`).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ilcframe.config.store import compose_group
+from ilcframe.errors import ConfigError
+from ilcframe.experiment import typed_section
+from ilcframe.wholearm.mechanics.geometry import rot
+from ilcframe.wholearm.mechanics.grasp import floor_top, held_configuration, resting_pose
+from ilcframe.wholearm.mechanics.layout import (
+    ObjectConfig,
+    ObjectLayout,
+    RigConfig,
+    RigLayout,
+    object_layout,
+    rig_layout,
+)
+from ilcframe.wholearm.planning.config import FINGER_INDEX, GoalConfig, TaskConfig
+from ilcframe.wholearm.planning.features import join
+
+
+def load_group(group: str, name: str) -> dict[str, Any]:
+    """The config of ``<group>/<name>`` composed through Hydra's search path (the package's configs and the
+    user's); ConfigError naming the group and its options if there is none."""
+    config = compose_group(group, name)
+    config.pop("defaults", None)
+    return config
+
+
+@dataclass(frozen=True)
+class TaskSetup:
+    """Everything phase 1 needs: the typed configs (for hashing), layouts, q_init (5,), V0, goal pose (3,)."""
+
+    task: TaskConfig
+    rig_cfg: RigConfig
+    obj_cfg: ObjectConfig
+    rig: RigLayout
+    obj: ObjectLayout
+    q_init: np.ndarray
+    V0: int
+    goal_pose: np.ndarray
+
+
+def setup_task(task: TaskConfig, rig_section: Any = None, object_section: Any = None) -> TaskSetup:
+    """The set-up of ``task``; ``rig_section`` / ``object_section`` default to the configs the task names."""
+    rig_cfg = typed_section(
+        rig_section if rig_section is not None else load_group("rig", task.rig), RigConfig, "rig"
+    )
+    obj_cfg = typed_section(
+        object_section if object_section is not None else load_group("object", task.object),
+        ObjectConfig,
+        "object",
+    )
+    rig = rig_layout(rig_cfg)
+    obj = object_layout(obj_cfg)
+    n = len(obj.vertices)
+    for key, edge in (
+        ("task.initial.rest_edge", task.initial.rest_edge),
+        ("task.goal.rest_edge", task.goal.rest_edge),
+    ):
+        if not 0 <= edge < n:
+            raise ConfigError(key, f"{edge} is not an edge of object {obj.name}", f"0..{n - 1}")
+    theta, pose = held_configuration(rig, obj, task.initial.rest_edge, task.initial.x_m)
+    V0 = FINGER_INDEX[task.initial_velocity_finger]
+    q0 = close_contacts(rig, obj, join(theta, pose), V0)
+    goal = goal_pose(obj, task.goal, floor_top(rig))
+    return TaskSetup(task, rig_cfg, obj_cfg, rig, obj, q0, V0, goal)
+
+
+def close_contacts(rig: RigLayout, obj: ObjectLayout, q: np.ndarray, V: int) -> np.ndarray:
+    """q (5,) moved (theta_V fixed) so that the contacts touching within the contact tolerance close exactly:
+    ``held_configuration`` leaves a small gap, the planner works on closed contacts."""
+    from ilcframe.wholearm.planning.mechanics import Mechanics
+
+    mech = Mechanics(rig, obj)
+    feats = mech.geo.touching(q, rig.mechanics.contact_tol_m)
+    p = mech.project(feats, q, V)
+    if not p.ok:
+        raise ConfigError(
+            "task.initial",
+            f"the contacts of G_init {[f.label() for f in feats]} cannot all be closed at once",
+            "another rest_edge / x_m",
+        )
+    return p.q
+
+
+def goal_pose(obj: ObjectLayout, goal: GoalConfig, floor_y: float = 0.0) -> np.ndarray:
+    """(3,) pose of G_goal: resting on ``goal.rest_edge`` at ``goal.x_m``, turned by ``goal.tilt_deg`` about
+    the edge's first vertex (tilt > 0, CCW) or second vertex (tilt < 0, CW)."""
+    pose = resting_pose(obj, goal.rest_edge, goal.x_m, floor_y)
+    if goal.tilt_deg == 0.0:
+        return pose
+    n = len(obj.vertices)
+    vertex = goal.rest_edge if goal.tilt_deg > 0 else (goal.rest_edge + 1) % n
+    pivot = rot(pose[2]) @ obj.vertices[vertex] + pose[:2]
+    a = np.deg2rad(goal.tilt_deg)
+    origin = rot(a) @ (pose[:2] - pivot) + pivot
+    return np.array([origin[0], origin[1], pose[2] + a])
