@@ -2,7 +2,7 @@
 # Tendon-driven index finger (SPEC §3): 128 noisy taps under the deep FBSDE with the paper's settings (Section IV).
 # Needs the optional extra `deep` (torch). Training (10,000 iterations) happens once, before the first trial.
 defaults:
-  - /finger: default
+  - /tendon_finger: default
   - _self_
 
 experiment_name: tendon_tap

@@ -3,7 +3,7 @@
 # the model's; iLQG (paper settings) plans on the model once, and a norm-optimal ILC law improves the tendon-command
 # feedforward from trial to trial. Keys: ilcframe/tendon/ilc.py (plant, ilc), tendon_controllers.py.
 defaults:
-  - /finger: default
+  - /tendon_finger: default
   - _self_
 
 experiment_name: tendon_tap_ilc

@@ -2,7 +2,7 @@
 # Tendon-driven index finger (SPEC §3): 128 noisy taps under iLQG with the paper's settings (Section IV).
 # Keys: ilcframe/tendon/campaign.py (task, sim), tendon_controllers.py (controller), models/tendon_params.py (finger).
 defaults:
-  - /finger: default
+  - /tendon_finger: default
   - _self_
 
 experiment_name: tendon_tap

@@ -3,7 +3,7 @@
 # The paper's MPPI "learning rate 0.01" has no counterpart in the path-integral update used here (step_size 1).
 # Exploration noise, its correlation and the warm-up are not given by the paper (docs/tendon_finger.md).
 defaults:
-  - /finger: default
+  - /tendon_finger: default
   - _self_
 
 experiment_name: tendon_tap

@@ -4,5 +4,5 @@
 # weights ends 0.15 rad short on the PIP, and so does MPPI (docs/tendon_finger.md, "Joint damping").
 defaults:
   - tendon_tap_mppi
-  - override /finger: data_note
+  - override /tendon_finger: data_note
   - _self_

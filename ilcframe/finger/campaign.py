@@ -68,7 +68,7 @@ class FingerModelConfig:
 
 
 @dataclass(frozen=True)
-class FingerConfig:
+class FingerExperimentConfig:
     plant: FingerRigConfig = field(default_factory=FingerRigConfig)
     task: FingerTaskConfig = field(default_factory=FingerTaskConfig)
     controller: PDGains = field(default_factory=PDGains)
@@ -88,7 +88,7 @@ class FingerExperiment:
     metrics = METRICS
     primary_metric = "rms_joint_error_rad"
 
-    def __init__(self, cfg: FingerConfig):
+    def __init__(self, cfg: FingerExperimentConfig):
         self.cfg = cfg
         task, dt = cfg.task, cfg.plant.control_dt
         a, b = math.radians(task.theta_start_deg), math.radians(task.theta_end_deg)
@@ -151,9 +151,9 @@ def build(cfg: DictConfig) -> FingerExperiment:
     return FingerExperiment(_typed(sections))
 
 
-def _typed(sections: dict) -> FingerConfig:
+def _typed(sections: dict) -> FingerExperimentConfig:
     # Validate each section separately so an error names the user's key (e.g. learner.kLP), not a wrapper.
-    return FingerConfig(
+    return FingerExperimentConfig(
         plant=typed_section(sections.get("plant"), FingerRigConfig, "plant"),
         task=typed_section(sections.get("task"), FingerTaskConfig, "task"),
         controller=typed_section(sections.get("controller"), PDGains, "controller"),

@@ -15,7 +15,7 @@ from ilcframe.hand.model import Hand, build_hand
 
 
 @dataclass
-class FingerConfig:
+class HandFingerConfig:
     """One finger in config (SPEC §2 Table 1). Lengths m, masses kg, positions m in the local frame."""
 
     lengths: list[float] = MISSING
@@ -81,7 +81,7 @@ class SimConfig:
 class HandConfig:
     """The ``hand:`` config section (conf/hand/*.yaml)."""
 
-    fingers: dict[str, FingerConfig] = MISSING
+    fingers: dict[str, HandFingerConfig] = MISSING
     radius: float = 0.010
     com_fraction: float = 0.5
     inertia_about: str = "joint"

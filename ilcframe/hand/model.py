@@ -126,7 +126,7 @@ IK_RULES = {2: _ik_two, 3: _ik_three}
 
 
 def build_finger(name: str, fc, hc) -> Finger:
-    """One finger from its config (``FingerConfig``) and the hand-wide settings (``HandConfig``)."""
+    """One finger from its config (``HandFingerConfig``) and the hand-wide settings (``HandConfig``)."""
     params = ChainParams(
         lengths=tuple(fc.lengths),
         masses=tuple(fc.masses),

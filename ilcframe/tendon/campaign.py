@@ -85,7 +85,7 @@ class TendonTap:
 
 def build_parts(cfg: DictConfig) -> tuple[FingerParams, TapTask, TapSim]:
     return (
-        typed_section(cfg.get("finger"), FingerParams, "finger"),
+        typed_section(cfg.get("tendon_finger"), FingerParams, "tendon_finger"),
         typed_section(cfg.get("task"), TapTask, "task"),
         typed_section(cfg.get("sim"), TapSim, "sim"),
     )

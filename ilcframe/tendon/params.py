@@ -2,7 +2,7 @@
 
 The defaults are the published values collected in ``data/index_finger.md`` (Theodorou, Todorov & Valero-Cuevas,
 ACC 2011; Valero-Cuevas, Zajac & Burgar 1998). Values marked *assumed* there are marked so here; each one is a
-config value (``conf/finger/default.yaml`` mirrors these defaults, and a test checks that the two agree).
+config value (``conf/tendon_finger/default.yaml`` mirrors these defaults, and a test checks that the two agree).
 
 Units: metres, kilograms, seconds, newtons; moment arms are given in millimetres as in the source tables
 (``*_mm`` keys) and converted to metres by the model. Tendon order everywhere: FDP, FDS, EC, EI, RI, UI, LU.

@@ -49,7 +49,7 @@ def test_bad_input_names_the_key_and_writes_nothing(tmp_path, override, key):
 
 @pytest.mark.parametrize(
     ("args", "listed"),
-    [(["experiment=nope"], "finger"), (["experiment=tendon_tap_mppi", "finger=nope"], "data_note")],
+    [(["experiment=nope"], "finger"), (["experiment=tendon_tap_mppi", "tendon_finger=nope"], "data_note")],
 )
 def test_unknown_config_options_list_the_available_ones_and_exit_2(tmp_path, args, listed):
     p = run_cli([*args, f"hydra.run.dir={tmp_path / 'r'}"], cwd=ROOT)

@@ -82,9 +82,9 @@ def test_a_diverging_plant_gives_a_failed_trial_not_a_crash(ilqg_tap, monkeypatc
 
 def test_the_sensitivity_case_differs_from_the_paper_mppi_config_only_in_the_damping():
     base, note = load("tendon_tap_mppi"), load("tendon_tap_mppi_data_note")
-    assert note.finger.damping_nms_per_rad == list(DATA_NOTE_DAMPING_NMS_PER_RAD)
-    assert base.finger.damping_nms_per_rad == list(DAMPING_NMS_PER_RAD)
-    note.finger.damping_nms_per_rad = base.finger.damping_nms_per_rad
+    assert note.tendon_finger.damping_nms_per_rad == list(DATA_NOTE_DAMPING_NMS_PER_RAD)
+    assert base.tendon_finger.damping_nms_per_rad == list(DAMPING_NMS_PER_RAD)
+    note.tendon_finger.damping_nms_per_rad = base.tendon_finger.damping_nms_per_rad
     assert note == base
 
 

@@ -186,21 +186,21 @@ def test_moment_arms_reproduce_the_data_note_tables():
 
 
 def test_default_yaml_equals_the_schema_defaults():
-    cfg = OmegaConf.load(ROOT / "conf" / "finger" / "default.yaml")
-    assert typed_section(cfg, FingerParams, "finger") == FingerParams()
+    cfg = OmegaConf.load(ROOT / "conf" / "tendon_finger" / "default.yaml")
+    assert typed_section(cfg, FingerParams, "tendon_finger") == FingerParams()
 
 
 @pytest.mark.parametrize(
     "override, key",
     [
-        ({"masses_kg": [0.05, 0.04]}, "finger.masses_kg"),
-        ({"moment_arms": "spline"}, "finger.moment_arms"),
-        ({"u_max_n": [1.0] * 6}, "finger.u_max_n"),
-        ({"tau_s": 0.0}, "finger.tau_s"),
-        ({"moment_arms_mm": [[1.0] * 7] * 2}, "finger.moment_arms_mm"),
+        ({"masses_kg": [0.05, 0.04]}, "tendon_finger.masses_kg"),
+        ({"moment_arms": "spline"}, "tendon_finger.moment_arms"),
+        ({"u_max_n": [1.0] * 6}, "tendon_finger.u_max_n"),
+        ({"tau_s": 0.0}, "tendon_finger.tau_s"),
+        ({"moment_arms_mm": [[1.0] * 7] * 2}, "tendon_finger.moment_arms_mm"),
     ],
 )
 def test_bad_finger_config_names_the_key(override, key):
     with pytest.raises(ConfigError) as e:
-        typed_section(OmegaConf.create(override), FingerParams, "finger")
+        typed_section(OmegaConf.create(override), FingerParams, "tendon_finger")
     assert e.value.key == key

@@ -45,7 +45,7 @@ DEFAULT_FLOOR_M = ((-0.09, -0.02), (0.09, -0.02), (0.09, 0.0), (-0.09, 0.0))
 
 # --------------------------------------------------------------------------------------------- config schemas
 @dataclass(frozen=True)
-class FingerConfig:
+class RigFingerConfig:
     """One finger: a link polygon rotating about a base joint."""
 
     joint_m: list[float] = field(default_factory=lambda: [0.0, 0.0])
@@ -159,12 +159,12 @@ class MechanicsConfig:
         check(self.max_contacts >= 1, prefix + "max_contacts", "must be >= 1")
 
 
-def _default_left() -> FingerConfig:
-    return FingerConfig(joint_m=[-0.10, 0.0])
+def _default_left() -> RigFingerConfig:
+    return RigFingerConfig(joint_m=[-0.10, 0.0])
 
 
-def _default_right() -> FingerConfig:
-    return FingerConfig(joint_m=[0.10, 0.0])
+def _default_right() -> RigFingerConfig:
+    return RigFingerConfig(joint_m=[0.10, 0.0])
 
 
 @dataclass(frozen=True)
@@ -175,8 +175,8 @@ class RigConfig:
     tilt_deg: float = 15.0
     g_mps2: float = 9.81
     tau_limit_Nm: float = 7.0
-    left: FingerConfig = field(default_factory=_default_left)
-    right: FingerConfig = field(default_factory=_default_right)
+    left: RigFingerConfig = field(default_factory=_default_left)
+    right: RigFingerConfig = field(default_factory=_default_right)
     #: fixed polygons (world frame, CCW, m) by name; the palm/floor and e.g. walls
     environment: dict[str, Any] = field(default_factory=lambda: {"floor": [list(p) for p in DEFAULT_FLOOR_M]})
     servo: ServoConfig = field(default_factory=ServoConfig)
@@ -279,7 +279,7 @@ class RigLayout:
         return dataclasses.replace(self, **changes)
 
 
-def _finger_layout(cfg: FingerConfig, name: str, index: int, key: str) -> FingerLayout:
+def _finger_layout(cfg: RigFingerConfig, name: str, index: int, key: str) -> FingerLayout:
     if cfg.polygon_m is None:
         L, w = cfg.length_m, cfg.width_m
         poly = np.array([[0.0, -w / 2], [L, -w / 2], [L, w / 2], [0.0, w / 2]])
