@@ -1,19 +1,20 @@
 # ilcframe: the top-level config. Pick an experiment with `experiment=<name>` (conf/experiment/*.yaml);
 # every key below can be overridden on the command line, e.g. `campaign.n_trials=30 learner.kLP=0.5`.
 defaults:
+  - /schema/core@campaign: campaign   # ilcframe/config/campaign.py: the keys, their defaults and checks
   - _self_
   - experiment: wholearm_asym_hexagon
 
 experiment_name: ???          # set by the experiment file
 resume: null                  # python -m ilcframe resume=<run_dir> continues a stopped or killed run
 
-campaign:
-  n_trials: 12
-  seed: 0
-  tol: null                   # stop early when the primary metric <= tol
-  divergence_factor: 10.0     # diverged when the primary metric > factor x trial 1's (or NaN/inf)
-  fault_policy: continue      # continue | stop, after a failed trial (object dropped, ...)
-  progress: true
+# campaign (defaults in ilcframe/config/campaign.py; an experiment file sets its own n_trials):
+#   n_trials: 12                trials to run; may be raised on resume
+#   seed: 0                     trial k draws from SeedSequence(seed, spawn_key=(k,))
+#   tol: null                   stop early when the primary metric <= tol
+#   divergence_factor: 10.0     diverged when the primary metric > factor x trial 1's (or NaN/inf)
+#   fault_policy: continue      continue | stop, after a failed trial (object dropped, ...)
+#   progress: true              a progress bar on stderr
 
 hydra:
   run:

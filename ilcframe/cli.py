@@ -113,6 +113,17 @@ def report(run_dir: str) -> int:
     return 0
 
 
+def _check_composes(argv: list[str]) -> None:
+    """Compose a single run's config before Hydra does, so that a bad override, a wrong type or an unknown name
+    is one ``error:`` line naming the key (Hydra's own report would be a paragraph). Sweeps and Hydra's flags
+    (``-m``, ``--cfg``, ...) go to Hydra unchecked here; each job is checked when it starts."""
+    if any(a.startswith("-") for a in argv):
+        return
+    from ilcframe.config.store import compose_config
+
+    compose_config("config", argv)
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     special = {a.split("=", 1)[0]: a.split("=", 1)[1] for a in argv if a.startswith(("resume=", "report="))}
@@ -129,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
     try:
         config_path = str(conf_dir())
         register_schemas()
+        _check_composes(argv)
     except IlcError as e:
         _fail(str(e))
     sys.argv = [sys.argv[0], *argv]

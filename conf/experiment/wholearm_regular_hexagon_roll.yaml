@@ -15,6 +15,12 @@ defaults:
   - /markers: default
   - /task: regular_hexagon_roll  # the planner's task (conf/task) and settings (conf/planner)
   - /planner: default
+  - /schema/wholearm@learner: learner
+  - /schema/wholearm@controller: controller
+  - /schema/wholearm@mismatch: mismatch
+  - /schema/wholearm@trial: trial
+  - /schema/wholearm@faults: faults
+  - /schema/wholearm@reference: reference
   - override /hydra/launcher: local_parallel   # `-m` sweeps run their jobs in parallel
   - _self_
 
@@ -37,52 +43,15 @@ controller:                     # eq. 6 feedback of the velocity-controlled fing
   kP_Nm_per_rad: 50.0           # as wholearm_regular_hexagon (not retuned): RMS joint error 0.43 deg in trial 1,
   kD_Nms_per_rad: 2.0           # 0.065 deg at trial 17 (measured)
 
-reference:
-  kind: plan                    # plan (the contact-state planner) | push (a planner-free slide along the palm)
-  plan:
-    file: null                  # a plan from `python -m ilcframe.plan task=...` (stem or .json); null: plan now
-    cache_dir: trials/plans/cache   # plans made now are kept here, keyed by the configs and the planner's code
-  push:                         # only for kind: push (a single-mode reference without the planner)
-    velocity_finger: left
-    travel_deg: -6.0
-    hold_s: 0.2
-    move_s: 1.0
-    duration_s: 1.6
-    dt_s: 0.01
-    trial1_fraction: 0.5        # trial 1's torque: this far into the range from its gentler end (of min(width, cap))
-    trial2_fraction: 0.3        # trial 2's (must differ)
-    width_cap_Nm: 0.6
-    gap_m: 1.0e-5
-    return_travel_deg: null     # e.g. 6.0: the roles then swap and the right finger pushes back
-    return_move_s: 0.8
-    switch_hold_s: 0.25
-
 learner:
   kLP: 8.0                      # N m/rad: kLP/kP = 0.16 and kLD/kLP = 2 as the paper's asymmetric gains on the
   kLD: 16.0                     # asymmetric campaign's servo (0.5, 1.0 on kP = 3): the same ~16 % per trial
-  velocity_q_filter:
-    cutoff_hz: null             # eq. 7 has no Q-filter
-    order: 2
-  kLT: 0.13                     # paper
-  eps_J: 1.0e-3                 # DJ is normalised by trial 1, which does not roll (J_1 large): the left finger's
-                                # quasi-static segments stop learning by trial 5; 1e-6 measured: no gain (< 1 %)
   cost_horizon_s: 0.3           # J(t) averaged over [t, t + 0.3 s): within the 0.79 s caging stretch (1 s, as the
                                 # regular campaign, reaches past it: caging error 1.3 deg vs 0.8 at trial 25; 0:
                                 # 1.6 deg); the totals are the same within 2 % (measured)
-  W_diag: [1.0, 1.0, 2.5e-3]    # 1/m^2, 1/m^2, 1/rad^2: 1 rad weighs like 5 cm
-  torque_q_filter:
-    cutoff_hz: 2.0              # zero-phase Q of eq. 9
-    order: 2
-  smoothing: trapezoidal        # the "Adams-Moulton" secant
-  rel_floor: 1.0e-3
-  eps_tau: 1.0e-12
   max_step_Nm: 0.03             # a trust region on the torque step per trial (null: none, as in the paper)
-  dynamic_cost: window_mean
-  dynamic_cost_lag_s: 0.3
   learn_caging: true            # the caging release's torque is learned too (caging-stretch orientation error
                                 # 3.0 -> 0.8 deg; false: it stays at 3.0 deg); the push window cannot learn here
-  secant_memory: last_distinct
-
 mismatch:                       # the real rig against the planner's model
   object_mass_scale: 1.25       # 441 g instead of 353 g
   object_com_offset_m: [0.004, -0.003]
@@ -93,18 +62,7 @@ mismatch:                       # the real rig against the planner's model
   marker_offset_m: [[0.0006, -0.0004], [-0.0005, 0.0003], [0.0003, 0.0005]]
 
 trial:
-  encoder_counts_per_rev: 131072
-  camera_rate_hz: 25.0
-  frame_decimation: 5           # every 5th frame in the MCAP log (5 Hz)
-  goal_tol_position_m: 0.005
   goal_tol_orientation_deg: 2.0     # the task's goal tolerance (conf/task)
 
 faults:
-  workspace_x_m: [-0.16, 0.16]
-  workspace_y_m: [-0.03, 0.25]
   max_deviation_m: 0.08          # the object is off the palm: dropped
-  max_lost_s: 0.3
-  inject:
-    trials: []
-    t_s: 1.0
-    impulse_Ns: [0.0, 1.5]

@@ -1,23 +1,9 @@
 # The 14-DoF five-finger hand of Chen & Naidu (2014), SPEC §2 Tables 1 and 2.
 # Lengths m, masses kg, positions m in each finger's local frame (x along the extended finger, y to the palm side).
 # Values the paper does not give are marked "assumed" (see docs/hand.md).
-radius: 0.010                 # link cylinder radius R (SPEC eq. 21)
-com_fraction: 0.5             # assumed: centre of mass at mid-link (uniform cylinder)
-inertia_about: joint          # assumed: eq. 21's I_zz = m R^2/4 + m L^2/3 is about the proximal joint axis
-gravity: [0.0, -9.81]         # assumed: gravity along -y of every finger's local frame, m/s^2
-coupling_ratio: 0.6666666666666666   # assumed IK rule for 3-link fingers: q3 = (2/3) q2 (DIP/PIP coupling)
-t0: 0.0
-tf: 20.0
-dt: 0.01                      # recorded signals and ILC feedforward, s
-reference_dt: 0.005           # IK reference and LQ gain tables (linear interpolation), s
-sim:                          # scipy solve_ivp for the plant (ilcframe/hand/chain_sim.py)
-  method: BDF                 # implicit: the PID loops have poles near -240 1/s (explicit RK is stability-bound)
-  rtol: 1.0e-5                # E to ~1e-6 relative, joint angles to ~1e-7 rad (vs rtol 1e-10)
-  atol: 1.0e-7
-plant:                        # the simulated plant equals the model unless an experiment says otherwise
-  mass_scale: 1.0
-  length_scale: 1.0
-  viscous_friction: 0.0       # N·m·s/rad
+defaults:
+  - /schema/hand@_here_: hand
+  - _self_
 fingers:
   thumb:
     lengths: [0.040, 0.040]

@@ -1,5 +1,8 @@
 # Asymmetric hexagon of the paper's first experiment (SPEC §1 default vertices; 353 g, uniform density).
 # Object frame: the frame the vertices are given in (m, CCW). The pose (x, y, theta) is that frame's pose.
+defaults:
+  - /schema/wholearm@_here_: object
+  - _self_
 name: asym_hexagon
 vertices_m:
   - [0.060, 0.000]
@@ -8,13 +11,8 @@ vertices_m:
   - [-0.055, 0.010]
   - [-0.040, -0.040]
   - [0.020, -0.050]
-mass_kg: 0.353
-com_m: null               # null: centroid (uniform density)
-inertia_kgm2: null        # null: uniform density
 markers_m:                # three 5 mm markers in an asymmetric layout on the face (camera)
   - [0.025, 0.015]
   - [-0.020, 0.028]
   - [-0.012, -0.024]
-marker_radius_m: 0.005
 rest_edge: 4              # default start: resting on the edge from vertex 4 to vertex 5
-rest_x_m: 0.0

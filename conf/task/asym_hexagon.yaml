@@ -4,19 +4,13 @@
 # velocity-controlled and 2 with the right one, so the rank rule (eqs. 4-5) swaps the roles: the right finger
 # guides the tilt, the left one pushes in torque mode. (A full 60 deg roll onto the next edge is out of reach of
 # this rig's 0.15 m fingers for this 0.1 m object: see docs/planner.md.) Lengths m, angles deg as named.
+defaults:
+  - /schema/wholearm@_here_: task
+  - _self_
 name: asym_hexagon
 rig: two_finger            # conf/rig/<rig>.yaml
 object: asym_hexagon       # conf/object/<object>.yaml
-initial:                   # G_init: resting on this edge (vertex 4 -> 5) with the object origin at x_m
-  rest_edge: 4
-  x_m: 0.0
 goal:                      # G_goal: resting pose on rest_edge at x_m, turned by tilt_deg about the edge's end vertex
-  rest_edge: 4
   x_m: 0.0118
   tilt_deg: -13.26         # < 0: clockwise about the edge's second vertex (v5), which stays on the floor
-  tol_position_m: 0.005
-  tol_orientation_deg: 2.0
   min_mode_switches: 1     # the learning campaign needs both controllers in both roles
-initial_velocity_finger: left
-duration_s: 6.01           # the paper's T
-dt_s: 0.01                 # 602 samples

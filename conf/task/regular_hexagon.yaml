@@ -3,19 +3,13 @@
 # vertex on the floor: the edge-edge contact hands the velocity role to the right finger by the rank rule (one
 # swap); the right finger turns the object over onto the left one, which holds it in torque mode. (A full roll
 # onto the next edge is out of this rig's reach: docs/planner.md.) Lengths m, angles deg as named.
+defaults:
+  - /schema/wholearm@_here_: task
+  - _self_
 name: regular_hexagon
 rig: two_finger
 object: regular_hexagon
-initial:
-  rest_edge: 4
-  x_m: 0.0
 goal:
-  rest_edge: 4
   x_m: -0.0194
   tilt_deg: 13.4           # > 0: counter-clockwise about the edge's first vertex (v4)
-  tol_position_m: 0.005
-  tol_orientation_deg: 2.0
   min_mode_switches: 1
-initial_velocity_finger: left
-duration_s: 6.01
-dt_s: 0.01

@@ -6,19 +6,15 @@
 # the object lands on edge 3 with edge 2 against the stop corner: the origin then lies h cot(60 deg) + s / 2 =
 # 0.0308 m from the stop face. (On the default rig this roll is out of reach: docs/planner.md.) Lengths m,
 # angles deg as named.
+defaults:
+  - /schema/wholearm@_here_: task
+  - _self_
 name: regular_hexagon_roll
 rig: two_finger_stop
 object: regular_hexagon
 initial:
-  rest_edge: 4
   x_m: 0.0314
 goal:
   rest_edge: 3             # the next edge: a 60 deg counter-clockwise roll about vertex 4
   x_m: 0.0308
-  tilt_deg: 0.0
-  tol_position_m: 0.005
-  tol_orientation_deg: 2.0
   min_mode_switches: 1
-initial_velocity_finger: left
-duration_s: 6.01
-dt_s: 0.01

@@ -37,7 +37,10 @@ def load(name: str) -> Callable[[list[str]], None]:
 
 
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
+    from ilcframe.config.store import take_searchpath_args
+
+    # hydra.searchpath=[file:///abs/dir] anywhere on the line: the user's configs for the benchmark's compositions
+    argv = take_searchpath_args(sys.argv[1:] if argv is None else argv)
     names = available()
     if not argv or argv[0] in ("-h", "--help"):
         print(f"usage: python -m ilcframe.bench NAME [args]   (NAME one of: {', '.join(names)})")

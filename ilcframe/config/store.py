@@ -54,7 +54,11 @@ def register_schemas() -> None:
         return
     from hydra.core.config_store import ConfigStore
 
+    from ilcframe.config.campaign import CampaignConfig
+    from ilcframe.config.schema_store import store_schemas
+
     store = ConfigStore.instance()
+    store_schemas(store, "core", {"campaign": CampaignConfig})
     for ep in sorted(entry_points(group=SCHEMA_ENTRY_POINT_GROUP), key=lambda e: e.name):
         ep.load()(store)
     _registered = True
@@ -62,6 +66,25 @@ def register_schemas() -> None:
 
 def searchpath_override(searchpath: Sequence[str]) -> str:
     return "hydra.searchpath=[" + ",".join(searchpath) + "]"
+
+
+def set_user_searchpath(searchpath: Sequence[str]) -> None:
+    """Use ``searchpath`` (e.g. ``["file:///abs/my_lab_conf"]``) for the compositions made here from now on."""
+    global _searchpath
+    _searchpath = list(searchpath)
+
+
+def take_searchpath_args(argv: Sequence[str]) -> list[str]:
+    """``argv`` without its ``hydra.searchpath=[...]`` arguments, which become the user search path: the spelling
+    of Hydra's command line for the commands that parse their own arguments (``.vision``, ``.bench``)."""
+    rest = []
+    for arg in argv:
+        path = _user_searchpath([arg])
+        if path is None:
+            rest.append(arg)
+        else:
+            set_user_searchpath(path)
+    return rest
 
 
 def _user_searchpath(overrides: Sequence[str]) -> list[str] | None:
@@ -105,11 +128,35 @@ def compose_config(config_name: str | None = "config", overrides: Sequence[str] 
     user = _user_searchpath(overrides)
     if user is not None:
         _searchpath = user
+    elif _searchpath:
+        overrides.append(searchpath_override(_searchpath))
     try:
         with _hydra():
             return compose(config_name=config_name, overrides=overrides, return_hydra_config=return_hydra_config)
     except HydraException as e:
-        raise ConfigError("overrides", str(e).splitlines()[0], "python -m ilcframe --help") from None
+        raise composition_error(e) from None
+
+
+def composition_error(e: Exception) -> ConfigError:
+    """One ConfigError naming the key from Hydra's composition error (a bad override, a wrong type, an unknown
+    key or config name): OmegaConf's cause carries the full key."""
+    from hydra.errors import MissingConfigException
+    from omegaconf.errors import OmegaConfBaseException
+
+    if isinstance(e, MissingConfigException):
+        first = str(e).splitlines()[0]
+        where = first.split("Could not find ", 1)[-1].strip("'") if "Could not find" in first else "overrides"
+        group, _, name = where.rpartition("/")
+        options = ", ".join(map(str, e.options)) if e.options else None
+        return ConfigError(group or "overrides", f"no config named {name!r}" if group else first, options)
+    cause: BaseException | None = e
+    while cause is not None and not (isinstance(cause, OmegaConfBaseException) and getattr(cause, "full_key", None)):
+        cause = cause.__cause__ or cause.__context__
+    if cause is not None:
+        msg = (getattr(cause, "msg", None) or str(cause)).splitlines()[0]
+        return ConfigError(str(cause.full_key), msg)
+    lines = [ln for ln in str(e).splitlines() if ln.strip()]
+    return ConfigError("overrides", " ".join(lines[:2]) if lines else type(e).__name__)
 
 
 def compose_group(group: str, name: str, searchpath: Sequence[str] | None = None) -> dict[str, Any]:

@@ -28,7 +28,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from ilcframe.config.store import conf_dir, register_schemas
+from ilcframe.config.store import compose_config, conf_dir, register_schemas
 from ilcframe.errors import IlcError
 from ilcframe.experiment import typed_section
 from ilcframe.wholearm.planning.config import PlannerConfig, TaskConfig
@@ -80,6 +80,8 @@ def main() -> None:
     try:
         config_path = str(conf_dir())
         register_schemas()
+        if not any(a.startswith("-") for a in sys.argv[1:]):
+            compose_config("plan", sys.argv[1:])  # a bad override is one line naming the key, before Hydra's report
     except IlcError as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)

@@ -3,16 +3,15 @@
 from __future__ import annotations
 
 import pytest
-from _support import CONF
-from omegaconf import OmegaConf
 
+from ilcframe.config.store import compose_group
 from ilcframe.hand.config import load_hand
 from ilcframe.hand.reference import hand_references
 
 
 @pytest.fixture(scope="module")
 def hand():
-    return load_hand(OmegaConf.load(CONF / "hand" / "chen_naidu2014.yaml"))
+    return load_hand(compose_group("hand", "chen_naidu2014"))
 
 
 @pytest.fixture(scope="module")

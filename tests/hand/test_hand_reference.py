@@ -6,19 +6,16 @@ import copy
 
 import numpy as np
 import pytest
-from _support import CONF
-from omegaconf import OmegaConf
 
+from ilcframe.config.store import compose_group
 from ilcframe.errors import ConfigError, JointLimitError
 from ilcframe.hand.config import load_hand
 from ilcframe.hand.reference import cubic_path, finger_reference, hand_references
 
-HAND_YAML = CONF / "hand" / "chen_naidu2014.yaml"
-
 
 @pytest.fixture(scope="module")
 def hand_cfg():
-    return OmegaConf.to_container(OmegaConf.load(HAND_YAML))
+    return compose_group("hand", "chen_naidu2014")
 
 
 @pytest.fixture(scope="module")

@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 from _support import compose_config
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import ConfigAttributeError
 
 from ilcframe.errors import ConfigError
 from ilcframe.experiment import build_experiment
@@ -96,9 +97,12 @@ def test_bad_controller_configs_name_the_key():
         build_experiment(load("tendon_tap_ilqg", **{"controller.q": [1.0] * 12}))
     assert e.value.key == "controller.q"
     cfg = load("tendon_tap_mppi")
-    cfg.controller.lambda_ = 3.0
+    with pytest.raises(ConfigAttributeError, match="lambda_"):
+        cfg.controller.lambda_ = 3.0  # the composed section is typed by its schema: no unknown key gets in
+    plain = OmegaConf.create(OmegaConf.to_container(cfg))  # and a config from elsewhere is checked on build
+    plain.controller.lambda_ = 3.0
     with pytest.raises(ConfigError) as e:
-        build_experiment(cfg)
+        build_experiment(plain)
     assert e.value.key.startswith("controller")
 
 

@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 from omegaconf import OmegaConf
 from scipy.integrate import solve_ivp
 
+from ilcframe.config.store import compose_group
 from ilcframe.errors import ConfigError
 from ilcframe.experiment import typed_section
 from ilcframe.tendon.model import TendonFinger
@@ -185,9 +186,9 @@ def test_moment_arms_reproduce_the_data_note_tables():
     np.testing.assert_allclose(scaled, 1.2 * const, rtol=1e-14)
 
 
-def test_default_yaml_equals_the_schema_defaults():
-    cfg = OmegaConf.load(ROOT / "conf" / "tendon_finger" / "default.yaml")
-    assert typed_section(cfg, FingerParams, "tendon_finger") == FingerParams()
+def test_default_config_is_the_schema_defaults():
+    # the dataclass is the one home of the defaults: conf/tendon_finger/default.yaml names the schema, nothing more
+    assert typed_section(compose_group("tendon_finger", "default"), FingerParams, "tendon_finger") == FingerParams()
 
 
 @pytest.mark.parametrize(

@@ -2,22 +2,18 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-import yaml
 
+from ilcframe.config.store import compose_group
 from ilcframe.wholearm.mechanics.geometry import outward_normals, rot, transform
 from ilcframe.wholearm.mechanics.grasp import held_configuration, touching_angle
 from ilcframe.wholearm.mechanics.layout import ObjectLayout, RigLayout, object_layout, rig_layout
 
-CONF = Path(__file__).resolve().parents[2] / "conf"
-
 
 def load_yaml(group: str, name: str) -> dict:
-    with open(CONF / group / f"{name}.yaml") as fh:
-        return yaml.safe_load(fh)
+    """The composed config ``<group>/<name>`` (schema defaults under the file's values)."""
+    return compose_group(group, name)
 
 
 @pytest.fixture(scope="session")

@@ -2,20 +2,16 @@
 
 from __future__ import annotations
 
-from pathlib import Path
-
 import numpy as np
 import pytest
-import yaml
 
+from ilcframe.config.store import compose_group
 from ilcframe.wholearm.campaign.reference import Reference
-
-CONF = Path(__file__).resolve().parents[3] / "conf"
 
 
 def load_yaml(group: str, name: str) -> dict:
-    with open(CONF / group / f"{name}.yaml") as fh:
-        return yaml.safe_load(fh)
+    """The composed config ``<group>/<name>`` (schema defaults under the file's values)."""
+    return compose_group(group, name)
 
 
 def synthetic_reference(
