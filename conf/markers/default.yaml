@@ -7,3 +7,4 @@ positions_obj_m:
   - [0.030, -0.008]
   - [-0.020, 0.022]
   - [0.000, -0.026]
+polarity: auto                  # dark | bright (white or retro-reflective dots) | auto: decided per frame

@@ -25,6 +25,7 @@ FILTER_KINDS = ("none", "constant_velocity")
 FRAME_FORMATS = ("jpeg", "png")
 PLATE_POSE_SOURCES = ("reference_view", "config")
 CALIBRATION_SOURCES = ("rendered", "file")
+MARKER_POLARITIES = ("auto", "dark", "bright")
 
 
 @dataclass(frozen=True)
@@ -98,9 +99,10 @@ class RenderConfig:
             v = getattr(self, name)
             check(0.0 <= v <= 1.0, f"render.{name}", f"must be a reflectance in [0, 1], got {v}")
         check(
-            self.object_level - self.marker_level >= 0.2,
+            abs(self.object_level - self.marker_level) >= 0.2,
             "render.marker_level",
-            "markers need contrast against the object face (object_level - marker_level >= 0.2)",
+            "markers need contrast against the object face (|object_level - marker_level| >= 0.2; "
+            "darker markers or brighter ones)",
         )
         check(1 <= self.supersample <= 8, "render.supersample", f"got {self.supersample}", "1..8")
         check(1 <= self.body_supersample <= 4, "render.body_supersample", f"got {self.body_supersample}", "1..4")
@@ -262,9 +264,12 @@ class MarkerConfig:
     face_height_m: float = 0.010  # the marker face above the plate (the object's thickness)
     # typed loosely because OmegaConf will not coerce ints inside nested lists; checked and made float below
     positions_obj_m: list[Any] = field(default_factory=lambda: [[0.030, -0.008], [-0.020, 0.022], [0.000, -0.026]])
+    # dark: markers darker than the face; bright: white / retro-reflective dots; auto: decided per frame
+    polarity: str = "auto"
 
     def __post_init__(self) -> None:
         check(self.radius_m > 0, "radius_m", "must be > 0")
+        check(self.polarity in MARKER_POLARITIES, "polarity", f"got {self.polarity!r}", ", ".join(MARKER_POLARITIES))
         check(self.face_height_m >= 0, "face_height_m", "must be >= 0")
         rows = self.positions_obj_m
         ok = len(rows) == 3 and all(

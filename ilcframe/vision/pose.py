@@ -15,13 +15,20 @@ residual is at most ``max_residual_m`` and no other assignment comes within twic
 
 Search: with a hint (the last pose) the markers are refined in windows around their predicted positions; if that
 fails the whole frame is searched.
+
+Polarity: the detector looks for markers darker than their surroundings; bright markers (white or retro-reflective
+dots) are found in the negative image 255 − I. With ``polarity: auto`` a frame is searched in the polarity of the
+last valid frame first (dark at the start) and, when that gives no valid pose, in the other: the three markers of
+one object share their polarity, so the frame's contrast around the candidates decides, not a flag.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 from ilcframe.vision.camera_model import PinholeCamera
@@ -66,6 +73,7 @@ class PoseEstimate:
     markers_px: np.ndarray = field(default_factory=lambda: np.full((3, 2), np.nan))
     n_found: int = 0
     used_roi: bool = False
+    polarity: str = ""
 
 
 def _invalid(reason: str, n_found: int = 0, residual: float = np.nan, used_roi: bool = False) -> PoseEstimate:
@@ -83,6 +91,7 @@ class PoseEstimator:
         self.camera, self.layout, self.cfg = camera, layout, cfg
         self.radius_px = layout.radius * camera.pixels_per_metre(layout.face_height)
         self.detector = MarkerDetector(self.radius_px, cfg)
+        self._polarities = ["dark", "bright"] if layout.polarity == "auto" else [layout.polarity]
 
     def estimate(self, image: np.ndarray, hint: np.ndarray | None = None) -> PoseEstimate:
         """Pose of the object in ``image`` ((H, W) or (H, W, 3) uint8). hint: (3,) a recent pose, or None.
@@ -91,11 +100,32 @@ class PoseEstimator:
         reason) when the markers are not all found or do not fit the layout.
         """
         gray = as_gray(image, self.camera.size)
+        views: dict[str, np.ndarray] = {}
+        first = self._polarities[0]
         if hint is not None and self.cfg.use_roi and np.all(np.isfinite(hint)):
-            est = self._around(gray, np.asarray(hint, float))
+            est = self._around(self._view(gray, first, views), np.asarray(hint, float))
             if est.valid:
+                return dataclasses.replace(est, polarity=first)
+        tried = []
+        for pol in self._polarities:
+            est = dataclasses.replace(self._search(self._view(gray, pol, views)), polarity=pol)
+            if est.valid:
+                if pol != first:  # auto: the next frame starts with this polarity
+                    self._polarities.remove(pol)
+                    self._polarities.insert(0, pol)
                 return est
-        return self._search(gray)
+            tried.append(est)
+        if len(tried) == 1:
+            return tried[0]
+        best = max(tried, key=lambda e: e.n_found)  # the first polarity on a tie
+        return dataclasses.replace(best, reason=f"{best.reason} (searched for dark and bright markers)")
+
+    @staticmethod
+    def _view(gray: np.ndarray, polarity: str, cache: dict[str, np.ndarray]) -> np.ndarray:
+        """The frame in which the markers are dark: ``gray`` itself, or its negative for bright markers."""
+        if polarity not in cache:
+            cache[polarity] = gray if polarity == "dark" else cv2.bitwise_not(gray)
+        return cache[polarity]
 
     def _around(self, gray: np.ndarray, hint: np.ndarray) -> PoseEstimate:
         lay = self.layout

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from ilcframe.errors import ConfigError, GeometryError
-from ilcframe.vision.config import MarkerConfig
+from ilcframe.vision.config import MARKER_POLARITIES, MarkerConfig
 
 #: SPEC §1 default asymmetric hexagon (object frame, m), counter-clockwise.
 ASYMMETRIC_HEXAGON = np.array(
@@ -56,12 +56,14 @@ class MarkerLayout:
     """Three circular markers on the object's face.
 
     positions_obj: (3, 2) marker centres in the object frame, m. radius: m. face_height: height of the marker
-    face above the plate, m (the estimator back-projects onto the plane z = face_height).
+    face above the plate, m (the estimator back-projects onto the plane z = face_height). polarity: ``dark``
+    (markers darker than the face), ``bright`` (white or retro-reflective dots) or ``auto`` (decided per frame).
     """
 
     positions_obj: np.ndarray
     radius: float = 0.005
     face_height: float = 0.0
+    polarity: str = "auto"
 
     def __post_init__(self) -> None:
         p = np.asarray(self.positions_obj, dtype=float)
@@ -69,6 +71,8 @@ class MarkerLayout:
             raise ConfigError("markers.positions_obj_m", f"needs three finite [x, y] rows, got shape {p.shape}")
         if not (self.radius > 0 and self.face_height >= 0):
             raise ConfigError("markers.radius_m", f"radius must be > 0 and face height >= 0, got {self.radius}")
+        if self.polarity not in MARKER_POLARITIES:
+            raise ConfigError("markers.polarity", f"got {self.polarity!r}", ", ".join(MARKER_POLARITIES))
         object.__setattr__(self, "positions_obj", p)
         d = [np.linalg.norm(p[i] - p[j]) for i, j in ((0, 1), (0, 2), (1, 2))]
         if min(d) < 3 * self.radius:
@@ -94,7 +98,9 @@ class MarkerLayout:
 
     @classmethod
     def from_config(cls, cfg: MarkerConfig) -> MarkerLayout:
-        return cls(np.asarray(cfg.positions_obj_m, dtype=float), float(cfg.radius_m), float(cfg.face_height_m))
+        return cls(
+            np.asarray(cfg.positions_obj_m, dtype=float), float(cfg.radius_m), float(cfg.face_height_m), cfg.polarity
+        )
 
     def check_inside(self, vertices_obj: np.ndarray, key: str = "markers.positions_obj_m") -> None:
         """Raise ConfigError unless every marker disc lies inside the convex CCW polygon (m, 2) with margin."""
