@@ -49,7 +49,10 @@ calibration:
   square_m: 0.025
   seed: 20240611
   plate_pose_source: reference_view   # reference_view: solvePnP on a board lying on the plate; config: `pose`
-  reference_origin_m: [-0.12, 0.0]    # plate x, y of the reference board's first inner corner
+  reference_origin_m: [-0.12, 0.0]    # plate x, y of the reference board's origin corner (next key)
+  reference_origin_corner: bottom-left  # the board's inner corner nearest this image corner
+  reference_x_axis: right             # image directions of the plate's x and y in the reference view
+  reference_y_axis: up
   reference_square_m: 0.03            # a big board (0.24 x 0.15 m of corners) pins the plate's tilt
   board_supersample: 8                # rendered boards drawn 8x finer (corners within ~0.08 px)
 

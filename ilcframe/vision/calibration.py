@@ -10,10 +10,9 @@ Corners are found by ``cv2.findChessboardCorners`` (``findChessboardCornersSB`` 
 ``cv2.cornerSubPix`` (on rendered boards about 0.1 px RMS; the SB detector's own sub-pixel corners were ~0.3 px).
 Views whose RMS error exceeds 3× the median are dropped and the fit redone.
 
-Plate pose: one board lying on the plate, inner corner (0, 0) at a known plate point o with its axes along the
-plate's, seen in a reference view; ``cv2.solvePnP`` (IPPE) gives the board pose and then X_p = X_b + o. The
-corner order OpenCV returns may be the board turned 180° or mirrored: of the four orderings, the one whose board
-faces the camera and whose square before corner (0, 0) is dark is kept.
+Plate pose: reference views of a board lying on the plate, the plate frame named in image terms (the origin
+corner and the image directions of x and y, default: bottom-left, right, up), solved by ``cv2.solvePnP``:
+:mod:`ilcframe.vision.plate_frame`.
 """
 
 from __future__ import annotations
@@ -31,6 +30,16 @@ from ilcframe.errors import IlcError
 from ilcframe.vision.camera_model import PinholeCamera
 from ilcframe.vision.checkerboard import board_corners
 from ilcframe.vision.detect import as_gray
+from ilcframe.vision.plate_frame import (
+    DEFAULT_CORNER,
+    DEFAULT_X,
+    DEFAULT_Y,
+    PlateFrameError,
+    PlateFrameSpec,
+    PlatePose,
+    order_board,
+    solve_plate_pose,
+)
 
 log = logging.getLogger(__name__)
 
@@ -137,53 +146,48 @@ def plate_pose_from_view(
     pattern: tuple[int, int],
     square: float,
     origin_xy: Sequence[float],
+    origin_corner: str = DEFAULT_CORNER,
+    x_axis: str = DEFAULT_X,
+    y_axis: str = DEFAULT_Y,
 ) -> tuple[np.ndarray, np.ndarray, float]:
-    """Plate→camera (R (3, 3), t (3,)) and the RMS reprojection error (px) from a reference view of a board lying
-    on the plate with inner corner (0, 0) at plate point ``origin_xy`` and its axes along the plate's."""
-    gray = as_gray(image, name="reference view")
-    corners = find_corners(gray, pattern)
-    if corners is None:
-        raise CalibrationError(f"reference view: the {pattern[0]}x{pattern[1]} checkerboard was not found")
-    cols, rows = pattern
-    X = board_corners(pattern, square)
-    grid = corners.reshape(rows, cols, 2)
-    smooth = cv2.GaussianBlur(gray, (0, 0), 1.0).astype(float)
-    best = None
-    for flip_r, flip_c in ((False, False), (True, True), (True, False), (False, True)):
-        g = grid[::-1] if flip_r else grid
-        g = g[:, ::-1] if flip_c else g
-        x = np.ascontiguousarray(g.reshape(-1, 2))
-        ok, rvec, tvec = cv2.solvePnP(X, x, K, dist, flags=cv2.SOLVEPNP_IPPE)
-        if not ok:
-            continue
-        R = cv2.Rodrigues(rvec)[0]
-        t = tvec.reshape(3)
-        centre = R @ X.mean(axis=0) + t
-        if R[:, 2] @ centre >= 0:  # the board's face must point toward the camera
-            continue
-        probe = np.array([[-0.5, -0.5, 0.0], [0.5, -0.5, 0.0]]) * square  # a black and a white square
-        uv = cv2.projectPoints(probe, rvec, tvec, K, dist)[0].reshape(-1, 2)
-        val = [_sample(smooth, p) for p in uv]
-        if not (val[0] < val[1]):
-            continue
-        err = np.sqrt(np.mean(np.sum((cv2.projectPoints(X, rvec, tvec, K, dist)[0].reshape(-1, 2) - x) ** 2, 1)))
-        best = (R, t, float(err))
-        break
-    if best is None:
-        raise CalibrationError(
-            "reference view: could not fix the board's orientation (is the square diagonally "
-            "before the first inner corner black, and the board face-up?)"
-        )
-    R, t_b, err = best
-    o = np.r_[np.asarray(origin_xy, float), 0.0]
-    return R, t_b - R @ o, err
+    """Plate→camera (R (3, 3), t (3,)) and the RMS reprojection error (px) from one reference view of a board
+    lying on the plate, its ``origin_corner`` inner corner (default: nearest the image's bottom-left) at plate
+    point ``origin_xy``, plate x / y along the image directions ``x_axis`` / ``y_axis`` (default right / up)."""
+    spec = PlateFrameSpec(tuple(origin_xy), origin_corner, x_axis, y_axis)  # type: ignore[arg-type]
+    p = plate_pose_from_views([image], K, dist, pattern, square, [spec])
+    return p.R, p.t, p.rms_px
 
 
-def _sample(img: np.ndarray, p: np.ndarray) -> float:
-    x, y = round(float(p[0])), round(float(p[1]))
-    if not (0 <= x < img.shape[1] and 0 <= y < img.shape[0]):
-        return np.nan
-    return float(img[y, x])
+def plate_pose_from_views(
+    images: Sequence[np.ndarray],
+    K: np.ndarray,
+    dist: np.ndarray,
+    pattern: tuple[int, int],
+    square: float,
+    specs: Sequence[PlateFrameSpec],
+    names: Sequence[str] | None = None,
+) -> PlatePose:
+    """The plate pose shared by several reference views (each with its own :class:`PlateFrameSpec`; see
+    :mod:`ilcframe.vision.plate_frame`), with its uncertainty."""
+    if len(specs) != len(images):
+        raise CalibrationError(f"{len(images)} reference view(s) but {len(specs)} origin(s): give one per view")
+    names = list(names) if names is not None else [f"reference view {i}" for i in range(len(images))]
+    boards = []
+    for name, im, spec in zip(names, images, specs):
+        corners = find_corners(as_gray(im, name=name), pattern)
+        if corners is None:
+            raise CalibrationError(
+                f"{name}: the {pattern[0]}x{pattern[1]} checkerboard was not found (check the reference "
+                "pattern: inner corners, cols x rows)"
+            )
+        try:
+            boards.append(order_board(corners, pattern, square, spec))
+        except PlateFrameError as e:
+            raise CalibrationError(f"{name}: {e}") from None
+    try:
+        return solve_plate_pose(boards, K, dist)
+    except PlateFrameError as e:
+        raise CalibrationError(str(e)) from None
 
 
 # -- camera files ------------------------------------------------------------------------------------------

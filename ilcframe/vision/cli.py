@@ -31,12 +31,23 @@ from ilcframe.vision.calibration import (
     CalibrationError,
     calibrate,
     load_camera_file,
-    plate_pose_from_view,
+    plate_pose_from_views,
     save_camera_file,
 )
 from ilcframe.vision.camera_model import PinholeCamera
 from ilcframe.vision.config import EstimatorConfig, marker_config
 from ilcframe.vision.detect import InvalidFrameError
+from ilcframe.vision.plate_check import write_plate_check
+from ilcframe.vision.plate_frame import (
+    CORNERS,
+    DEFAULT_CORNER,
+    DEFAULT_X,
+    DEFAULT_Y,
+    DIRECTIONS,
+    PlateFrameError,
+    PlateFrameSpec,
+    PlatePose,
+)
 from ilcframe.vision.pose import PoseEstimator
 from ilcframe.vision.scene import MarkerLayout
 
@@ -85,13 +96,9 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
     if a.reference:
         ref_pattern = a.reference_pattern or a.pattern
         ref_square = a.reference_square or a.square
-        if a.origin is None:
-            raise CalibrationError("--reference needs --origin X,Y (plate coordinates of its first inner corner)")
-        R, t, err = plate_pose_from_view(
-            _read(Path(a.reference)), result.K, result.dist, ref_pattern, ref_square, a.origin
-        )
-        plate = (R, t)
-        info |= {"reference": str(a.reference), "reference_rms_px": err, "reference_origin_m": list(a.origin)}
+        pp = _plate_pose(a, result.K, result.dist, result.size, ref_pattern, ref_square, a.out)
+        plate = (pp.R, pp.t)
+        info |= _plate_info(a, pp)
     save_camera_file(a.out, result, plate, info)
     print(
         f"calibrated from {len(result.views_used)} views (rejected {len(result.views_rejected)}): RMS "
@@ -101,14 +108,65 @@ def cmd_calibrate(a: argparse.Namespace) -> int:
     return 0
 
 
+def _specs(a: argparse.Namespace) -> list[PlateFrameSpec]:
+    """One plate-frame spec per reference view, from --origin (one, or one per view) and the frame flags."""
+    n = len(a.reference)
+    origins = a.origin or []
+    if not origins:
+        raise CalibrationError("--reference needs --origin X,Y (plate coordinates of the named origin corner)")
+    if len(origins) not in (1, n):
+        raise CalibrationError(f"{n} reference views but {len(origins)} --origin values: give one, or one per view")
+    origins = origins * n if len(origins) == 1 else origins
+    try:
+        return [PlateFrameSpec(o, a.origin_corner, a.plate_x, a.plate_y) for o in origins]
+    except PlateFrameError as e:
+        raise CalibrationError(str(e)) from None
+
+
+def _plate_pose(
+    a: argparse.Namespace,
+    K: np.ndarray,
+    dist: np.ndarray,
+    size: tuple[int, int],
+    pattern: tuple[int, int],
+    square: float,
+    out: str,
+) -> PlatePose:
+    """The plate pose from the reference views of ``a``; writes the plate check image and logs the result."""
+    specs = _specs(a)
+    paths = [Path(r) for r in a.reference]
+    images = [_read(p) for p in paths]
+    pp = plate_pose_from_views(images, K, dist, pattern, square, specs, [p.name for p in paths])
+    check = Path(a.plate_check) if a.plate_check else Path(out).with_name("plate_check.png")
+    write_plate_check(check, images, PinholeCamera(K, dist, size, pp.R, pp.t), pp, specs, square)
+    print(
+        f"plate pose from {len(images)} reference view(s): reprojection {pp.rms_px:.3f} px, uncertainty "
+        f"{pp.tilt_sigma_deg:.3f} deg tilt / {pp.corner_sigma_mm:.3f} mm (1 sigma); plate frame x {a.plate_x}, "
+        f"y {a.plate_y}, {a.origin_corner} corner at {specs[0].origin_xy} m; see {check}"
+    )
+    return pp
+
+
+def _plate_info(a: argparse.Namespace, pp: PlatePose) -> dict:
+    return {
+        "reference": [str(r) for r in a.reference],
+        "reference_rms_px": pp.rms_px,
+        "reference_origin_m": [list(o) for o in a.origin],
+        "reference_origin_corner": a.origin_corner,
+        "plate_x_axis": a.plate_x,
+        "plate_y_axis": a.plate_y,
+        "plate_tilt_sigma_deg": pp.tilt_sigma_deg,
+        "plate_sigma_mm": pp.corner_sigma_mm,
+    }
+
+
 def cmd_estimate(a: argparse.Namespace) -> int:
     cam, K, dist, size = load_camera_file(a.camera)
     if a.reference:
         if a.origin is None or a.pattern is None or a.square is None:
             raise CalibrationError("--reference needs --origin X,Y, --pattern and --square of the reference board")
-        R, t, err = plate_pose_from_view(_read(Path(a.reference)), K, dist, a.pattern, a.square, a.origin)
-        log.info("plate pose from %s: reprojection error %.3f px", a.reference, err)
-        cam = PinholeCamera(K, dist, size, R, t)
+        pp = _plate_pose(a, K, dist, size, a.pattern, a.square, a.out)
+        cam = PinholeCamera(K, dist, size, pp.R, pp.t)
     if cam is None:
         raise CalibrationError(
             f"{a.camera} has no plate_pose: give a reference view (--reference, --origin, "
@@ -139,6 +197,22 @@ def cmd_estimate(a: argparse.Namespace) -> int:
     return 0
 
 
+def _frame_flags(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
+        "--origin-corner",
+        choices=list(CORNERS),
+        default=DEFAULT_CORNER,
+        help="the reference board's inner corner nearest this image corner is at --origin (default %(default)s)",
+    )
+    p.add_argument(
+        "--plate-x", choices=list(DIRECTIONS), default=DEFAULT_X, help="image direction of plate x (%(default)s)"
+    )
+    p.add_argument(
+        "--plate-y", choices=list(DIRECTIONS), default=DEFAULT_Y, help="image direction of plate y (%(default)s)"
+    )
+    p.add_argument("--plate-check", help="where to draw the plate frame (default: plate_check.png beside --out)")
+
+
 def parser() -> argparse.ArgumentParser:
     ap = argparse.ArgumentParser(prog="python -m ilcframe.vision", description=__doc__.split("\n\n")[0])
     sub = ap.add_subparsers(dest="command", required=True)
@@ -147,12 +221,17 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--pattern", required=True, type=_pattern, help="inner corners COLSxROWS, e.g. 9x6")
     c.add_argument("--square", required=True, type=float, help="square side, m")
     c.add_argument("--out", required=True, help="camera file to write (YAML)")
-    c.add_argument("--reference", help="image of a board lying on the plate (gives the plate pose)")
+    c.add_argument(
+        "--reference", nargs="+", help="image(s) of a board lying on the plate (give the plate pose and frame)"
+    )
     c.add_argument(
         "--origin",
         type=_xy,
-        help="plate X,Y (m) of the reference board's first inner corner; write a negative X as --origin=-0.1,0.02",
+        action="append",
+        help="plate X,Y (m) of the reference board's origin corner (--origin-corner); write a negative X as "
+        "--origin=-0.1,0.02; repeat once per reference view if the board was moved between them",
     )
+    _frame_flags(c)
     c.add_argument("--reference-pattern", type=_pattern, help="reference board inner corners (default --pattern)")
     c.add_argument("--reference-square", type=float, help="reference board square, m (default --square)")
     c.add_argument("--free-k3", action="store_true", help="also fit k3 (default: k3 = 0)")
@@ -162,8 +241,13 @@ def parser() -> argparse.ArgumentParser:
     e.add_argument("--markers", required=True, help="marker layout YAML (radius_m, face_height_m, positions_obj_m)")
     e.add_argument("--frames", required=True, help="folder of frames")
     e.add_argument("--out", required=True, help="CSV to write")
-    e.add_argument("--reference", help="reference view of a board on the plate (else the camera file's plate_pose)")
-    e.add_argument("--origin", type=_xy, help="plate X,Y (m) of the reference board's first inner corner")
+    e.add_argument(
+        "--reference", nargs="+", help="reference view(s) of a board on the plate (else the camera file's plate_pose)"
+    )
+    e.add_argument(
+        "--origin", type=_xy, action="append", help="plate X,Y (m) of the reference board's origin corner (repeatable)"
+    )
+    _frame_flags(e)
     e.add_argument("--pattern", type=_pattern, help="reference board inner corners COLSxROWS")
     e.add_argument("--square", type=float, help="reference board square, m")
     e.add_argument(

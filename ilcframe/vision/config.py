@@ -135,6 +135,11 @@ class CalibrationConfig:
     seed: int = 20240611
     plate_pose_source: str = "reference_view"
     reference_origin_m: list[float] = field(default_factory=lambda: [-0.12, 0.0])
+    # the plate frame named in the reference view: the board's inner corner nearest this image corner is at
+    # reference_origin_m; plate x and y run along these image directions (see ilcframe.vision.plate_frame)
+    reference_origin_corner: str = "bottom-left"
+    reference_x_axis: str = "right"
+    reference_y_axis: str = "up"
     reference_square_m: float = 0.03
     board_supersample: int = 8  # rendered boards are drawn this many times finer (corner accuracy)
 
@@ -161,6 +166,21 @@ class CalibrationConfig:
             ", ".join(PLATE_POSE_SOURCES),
         )
         check(len(self.reference_origin_m) == 2, "calibration.reference_origin_m", "needs [x, y] in metres")
+        corners = ("bottom-left", "bottom-right", "top-left", "top-right")
+        check(
+            self.reference_origin_corner in corners,
+            "calibration.reference_origin_corner",
+            f"got {self.reference_origin_corner!r}",
+            ", ".join(corners),
+        )
+        pairs = {("right", "up"), ("up", "left"), ("left", "down"), ("down", "right")}
+        check(
+            (self.reference_x_axis, self.reference_y_axis) in pairs,
+            "calibration.reference_x_axis",
+            f"x {self.reference_x_axis!r}, y {self.reference_y_axis!r} (reference_y_axis) is not a plate frame with z "
+            "toward the camera",
+            "(x, y) = (right, up), (up, left), (left, down) or (down, right)",
+        )
         check(
             1 <= self.board_supersample <= 16, "calibration.board_supersample", f"got {self.board_supersample}", "1..16"
         )

@@ -91,6 +91,16 @@ def _calibrate(cfg: CameraConfig) -> CalibratedCamera:
         sensor = _board_sensor(cfg, truth, c.seed + 1)
         Rb, tb = reference_board_pose(truth, np.array(c.reference_origin_m))
         ref = render_board(truth, cfg.render, Rb, tb, pattern, c.reference_square_m, rng, sensor, c.board_supersample)
-        R, t, ref_rms = plate_pose_from_view(ref, K, dist, pattern, c.reference_square_m, c.reference_origin_m)
+        R, t, ref_rms = plate_pose_from_view(
+            ref,
+            K,
+            dist,
+            pattern,
+            c.reference_square_m,
+            c.reference_origin_m,
+            c.reference_origin_corner,
+            c.reference_x_axis,
+            c.reference_y_axis,
+        )
     cam = PinholeCamera(K, dist, truth.size, R, t)
     return CalibratedCamera(cam, float(rms), float(ref_rms), result)

@@ -16,6 +16,7 @@ from ilcframe.vision.calibration import (
 from ilcframe.vision.camera_model import PinholeCamera
 from ilcframe.vision.checkerboard import board_corners, reference_board_pose, render_board, sample_board_poses
 from ilcframe.vision.config import camera_config
+from ilcframe.vision.plate_frame import CORNERS, DIRECTIONS
 from ilcframe.vision.sim_calibration import calibrated_camera
 
 CFG = camera_config()
@@ -58,19 +59,29 @@ def test_plate_pose_from_the_reference_view_maps_pixels_to_the_right_plate_point
     assert cal.plate_pose_rms_px < 0.3
 
 
+def _named(names: dict, d: np.ndarray) -> str:
+    return max(names, key=lambda k: float(np.dot(names[k], d)))
+
+
 @pytest.mark.parametrize("roll_deg", [0.0, 90.0, 180.0])
-def test_reference_board_orientation_is_fixed_whatever_the_image_orientation(roll_deg):
-    # with the camera rolled, OpenCV returns the corners in another order; the plate pose must not flip
+def test_the_plate_frame_is_the_one_named_in_the_image_whatever_the_camera_roll(roll_deg):
+    # the camera rolled: the plate's x runs right, up or left in the image; named so, the pose must be the truth
     cfg = dataclasses.replace(CFG, pose=dataclasses.replace(CFG.pose, roll_deg=roll_deg))
     truth = PinholeCamera.from_config(cfg)
     origin, square = np.array(cfg.calibration.reference_origin_m), cfg.calibration.reference_square_m
     Rb, tb = reference_board_pose(truth, origin)
     img = render_board(truth, cfg.render, Rb, tb, (9, 6), square, np.random.default_rng(0))
-    R, t, err = plate_pose_from_view(img, truth.K, truth.dist, (9, 6), square, origin)
+    o, ox, oy = truth.project_at_height(origin + np.array([[0, 0], [0.05, 0], [0, 0.05]]), 0.0)
+    x_axis, y_axis = _named(DIRECTIONS, ox - o), _named(DIRECTIONS, oy - o)
+    corner = _named(CORNERS, -(ox - o) - (oy - o))  # corner (0, 0) is the board's lowest x and y
+    R, t, err = plate_pose_from_view(img, truth.K, truth.dist, (9, 6), square, origin, corner, x_axis, y_axis)
     assert err < 0.3
     np.testing.assert_allclose(R.T @ truth.R, np.eye(3), atol=0.02)  # within ~1 deg, not 90 or 180 deg off
     e = _mapping_error(truth.with_pose(R, t), truth, 0.0)
     assert e.max() < 1e-3 and np.sqrt(np.mean(e**2)) < 0.4e-3  # as above; rolled 90 deg the board spans less
+    if roll_deg == 180.0:  # named by the default (x right, y up, bottom-left) it is the frame turned by 180 deg
+        R2, _, _ = plate_pose_from_view(img, truth.K, truth.dist, (9, 6), square, origin)
+        np.testing.assert_allclose(R2.T @ truth.R, np.diag([-1.0, -1.0, 1.0]), atol=0.02)
 
 
 def test_detected_corners_are_subpixel():
