@@ -64,6 +64,7 @@ estimator:
   area_tolerance: 0.4
   ring_tolerance: 0.25
   max_candidates: 10
+  perspective_correction: false  # true: marker size per position + perspective bias of centres removed (real frames)
   filter:
     kind: none                  # none | constant_velocity (Kalman, white acceleration)
     accel_noise_m_s2: 2.0

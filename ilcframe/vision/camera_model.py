@@ -115,7 +115,10 @@ class PinholeCamera:
 
     def backproject_to_plane(self, pixels: np.ndarray, height: float = 0.0) -> np.ndarray:
         """Pixels (n, 2) → plate points (n, 2) on the plane z = height (m)."""
-        xn = self.normalized_rays(pixels)
+        return self.backproject_normalized(self.normalized_rays(pixels), height)
+
+    def backproject_normalized(self, xn: np.ndarray, height: float = 0.0) -> np.ndarray:
+        """Undistorted normalized image points (n, 2) → plate points (n, 2) on the plane z = height (m)."""
         d = np.column_stack([xn, np.ones(len(xn))])
         nrm = self.R[:, 2]
         s = (height + nrm @ self.t) / (d @ nrm)

@@ -173,7 +173,11 @@ def cmd_estimate(a: argparse.Namespace) -> int:
             "--pattern, --square) or calibrate with --reference"
         )
     layout = MarkerLayout.from_config(marker_config(a.markers))
-    cfg = EstimatorConfig(max_residual_m=a.max_residual_mm * 1e-3, use_roi=not a.no_roi)
+    cfg = EstimatorConfig(
+        max_residual_m=a.max_residual_mm * 1e-3,
+        use_roi=not a.no_roi,
+        perspective_correction=not a.no_perspective_correction,
+    )
     est = PoseEstimator(cam, layout, cfg)
     files = _images(a.frames)
     hint = None
@@ -257,6 +261,11 @@ def parser() -> argparse.ArgumentParser:
         help="RMS fit residual above which a frame is invalid, mm",
     )
     e.add_argument("--no-roi", action="store_true", help="search every frame in full (no tracking window)")
+    e.add_argument(
+        "--no-perspective-correction",
+        action="store_true",
+        help="one marker size for the whole image and no perspective bias correction of the circle centres",
+    )
     e.set_defaults(func=cmd_estimate)
     return ap
 

@@ -213,6 +213,10 @@ class EstimatorConfig:
     area_tolerance: float = 0.4  # relative blob-area deviation from the expected marker area
     ring_tolerance: float = 0.25  # ring around a marker: allowed deviation from the face, fraction of contrast
     max_candidates: int = 10
+    # true: the marker size expected at each image position and the perspective bias of circle centres removed
+    # (ilcframe.vision.circle_centre; on for real frames); false: one size from the image centre, no correction
+    # (the in-loop camera's default, which keeps the campaigns' numbers)
+    perspective_correction: bool = False
     filter: FilterConfig = field(default_factory=FilterConfig)
 
     def __post_init__(self) -> None:

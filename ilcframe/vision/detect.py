@@ -1,4 +1,5 @@
-"""Find the dark circular markers on the bright object face and locate their centres to sub-pixel accuracy.
+"""Find the dark circular markers on the brighter object face (bright markers: in the negative image, see
+:mod:`ilcframe.vision.pose`) and locate their centres to sub-pixel accuracy.
 
 1. Candidates (full frame): every D-th pixel (D ≈ r/2.5, so a marker keeps ~15 samples) and the morphological
    black-hat ``close(I) − I`` with a square a little wider than a marker, which responds to small dark features
@@ -12,9 +13,10 @@
    where σ is the robust noise of the ring around the marker (its median absolute deviation × 1.4826).
    Anti-aliased edges carry the sub-pixel information.
 3. Acceptance (a marker partly hidden by a finger or cut by the image edge must not pass): the blob area within
-   ``area_tolerance`` of π r², its second moments those of a filled ellipse (area ≈ 4π √det Σ), and the ring
-   r_eff + 2 … r_eff + 4 around it uniform face (≤ 3 % of its pixels off by more than ``ring_tolerance`` of the
-   contrast): an occluder touching the marker breaks the ring.
+   ``area_tolerance`` of π r² (or of the area expected at that position: :mod:`ilcframe.vision.circle_centre`),
+   its second moments those of a filled ellipse (area ≈ 4π √det Σ), and the ring r_eff + 2 … r_eff + 4 around
+   it uniform face (≤ 3 % of its pixels off by more than ``ring_tolerance`` of the contrast): an occluder
+   touching the marker breaks the ring.
 
 Frames must be 8-bit: grayscale (H, W) or BGR/BGRA (H, W, 3|4), which are converted to gray.
 """
@@ -127,8 +129,9 @@ class MarkerDetector:
         return np.array(picked) * d + d // 2
 
     # -- refinement ------------------------------------------------------------------------------------
-    def refine(self, gray: np.ndarray, guess: np.ndarray) -> MarkerBlob | str:
-        """The marker near ``guess`` (2,) px, or a string saying why none was accepted there."""
+    def refine(self, gray: np.ndarray, guess: np.ndarray, expected_area: float | None = None) -> MarkerBlob | str:
+        """The marker near ``guess`` (2,) px, or a string saying why none was accepted there. expected_area: the
+        marker's image area there (px², from the camera and the layout), or None for π radius_px²."""
         h = self.half
         H, W = gray.shape
         c = np.asarray(guess, float)
@@ -154,7 +157,8 @@ class MarkerDetector:
             if np.abs(blob_c).max() + r_eff + 4.5 <= h:  # its ring lies inside the window
                 break
             c = np.array([cx, cy], float) + blob_c  # re-centre once on the blob
-        return self._accept(win, labels == lab, stats[lab], blob_c, lo, np.array([cx, cy], float))
+        expected = np.pi * self.r**2 if expected_area is None else float(expected_area)
+        return self._accept(win, labels == lab, stats[lab], blob_c, lo, np.array([cx, cy], float), expected)
 
     def _accept(
         self,
@@ -164,12 +168,12 @@ class MarkerDetector:
         blob_c: np.ndarray,
         lo: float,
         origin: np.ndarray,
+        expected: float,
     ) -> MarkerBlob | str:
         cfg, h = self.cfg, self.half
         x, y, w, hh, area = (int(v) for v in stat)
         if x == 0 or y == 0 or x + w == win.shape[1] or y + hh == win.shape[0]:
             return "blob larger than a marker (touches its search window)"
-        expected = np.pi * self.r**2
         if abs(area / expected - 1.0) > cfg.area_tolerance:
             return f"blob area {area} px² is not a marker's ({expected:.0f} px² ± {100 * cfg.area_tolerance:.0f} %)"
         m = cv2.moments(blob.view(np.uint8), binaryImage=True)

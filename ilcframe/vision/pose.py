@@ -13,6 +13,10 @@ Identity: the layout is a scalene triangle whose wrong assignments misfit by mil
 best kept — which fixes theta over the full circle. A frame is valid only when three markers are accepted, the best
 residual is at most ``max_residual_m`` and no other assignment comes within twice that.
 
+Perspective (``perspective_correction``, on for real frames): blob areas are checked against the size expected
+at each position, and the fit is redone with the bias of the projected circles' centroids removed
+(:mod:`ilcframe.vision.circle_centre`).
+
 Search: with a hint (the last pose) the markers are refined in windows around their predicted positions; if that
 fails the whole frame is searched.
 
@@ -32,6 +36,7 @@ import cv2
 import numpy as np
 
 from ilcframe.vision.camera_model import PinholeCamera
+from ilcframe.vision.circle_centre import centroid_bias_px, expected_area_px
 from ilcframe.vision.config import EstimatorConfig
 from ilcframe.vision.detect import MarkerBlob, MarkerDetector, as_gray
 from ilcframe.vision.scene import MarkerLayout, transform_points
@@ -127,25 +132,44 @@ class PoseEstimator:
             cache[polarity] = gray if polarity == "dark" else cv2.bitwise_not(gray)
         return cache[polarity]
 
+    def _areas(self, px: np.ndarray) -> list[float | None]:
+        """Expected marker areas (px²) at pixels (n, 2), or None each without perspective correction."""
+        if not self.cfg.perspective_correction or len(px) == 0:
+            return [None] * len(px)
+        lay = self.layout
+        return list(expected_area_px(self.camera, np.asarray(px, float), lay.radius, lay.face_height))
+
+    def _corrected(self, px: np.ndarray, pose: np.ndarray, res: float) -> tuple[np.ndarray, float]:
+        """The fit again with the perspective bias of the circle centres removed (when configured)."""
+        if not self.cfg.perspective_correction:
+            return pose, res
+        lay, cam = self.layout, self.camera
+        delta = centroid_bias_px(cam, transform_points(lay.positions_obj, pose), lay.radius, lay.face_height)
+        q = cam.backproject_to_plane(px - delta, lay.face_height)
+        poses, r = rigid_fit(lay.positions_obj, q[None])
+        return poses[0], float(r[0])
+
     def _around(self, gray: np.ndarray, hint: np.ndarray) -> PoseEstimate:
         lay = self.layout
         guess = self.camera.project_at_height(transform_points(lay.positions_obj, hint), lay.face_height)
-        blobs = [self.detector.refine(gray, g) for g in guess]
+        blobs = [self.detector.refine(gray, g, a) for g, a in zip(guess, self._areas(guess))]
         if not all(isinstance(b, MarkerBlob) for b in blobs):
             return _invalid("not all markers near the hint", used_roi=True)
         px = np.array([b.centre for b in blobs])  # type: ignore[union-attr]
         q = self.camera.backproject_to_plane(px, lay.face_height)
         poses, res = rigid_fit(lay.positions_obj, q[None])
-        if res[0] > self.cfg.max_residual_m:
-            return _invalid("residual too large near the hint", 3, float(res[0]), True)
-        return PoseEstimate(poses[0], float(res[0]), True, "", px, 3, True)
+        pose, r = self._corrected(px, poses[0], float(res[0]))
+        if r > self.cfg.max_residual_m:
+            return _invalid("residual too large near the hint", 3, r, True)
+        return PoseEstimate(pose, r, True, "", px, 3, True)
 
     def _search(self, gray: np.ndarray) -> PoseEstimate:
         lay, cfg = self.layout, self.cfg
         found: list[np.ndarray] = []
         reasons: list[str] = []
-        for g in self.detector.candidates(gray):
-            b = self.detector.refine(gray, g)
+        cands = self.detector.candidates(gray)
+        for g, a in zip(cands, self._areas(cands)):
+            b = self.detector.refine(gray, g, a)
             if isinstance(b, str):
                 reasons.append(b)
             elif all(np.hypot(*(b.centre - f)) > self.radius_px for f in found):
@@ -166,4 +190,7 @@ class PoseEstimator:
             )
         if len(order) > 1 and res[order[1]] < 2 * cfg.max_residual_m:
             return _invalid("ambiguous marker assignment", len(px), float(res[best]))
-        return PoseEstimate(poses[best], float(res[best]), True, "", px[assign[best]], len(px), False)
+        pose, r = self._corrected(px[assign[best]], poses[best], float(res[best]))
+        if r > cfg.max_residual_m:
+            return _invalid(f"markers do not fit the layout: residual {r * 1e3:.2f} mm", len(px), r)
+        return PoseEstimate(pose, r, True, "", px[assign[best]], len(px), False)
