@@ -35,8 +35,10 @@ from ilcframe.vision.calibration import (
     save_camera_file,
 )
 from ilcframe.vision.camera_model import PinholeCamera
+from ilcframe.vision.check_sheet import FrameResult, pick, write_check_sheet
 from ilcframe.vision.config import EstimatorConfig, marker_config
 from ilcframe.vision.detect import InvalidFrameError
+from ilcframe.vision.estimate_log import write_estimate_mcap
 from ilcframe.vision.plate_check import write_plate_check
 from ilcframe.vision.plate_frame import (
     CORNERS,
@@ -160,7 +162,8 @@ def _plate_info(a: argparse.Namespace, pp: PlatePose) -> dict:
     }
 
 
-def cmd_estimate(a: argparse.Namespace) -> int:
+def _estimate_folder(a: argparse.Namespace) -> tuple[PoseEstimator, list[Path], list[FrameResult]]:
+    """Calibrated camera (+ plate pose) and marker layout from the arguments, then every frame of --frames."""
     cam, K, dist, size = load_camera_file(a.camera)
     if a.reference:
         if a.origin is None or a.pattern is None or a.square is None:
@@ -181,24 +184,81 @@ def cmd_estimate(a: argparse.Namespace) -> int:
     est = PoseEstimator(cam, layout, cfg)
     files = _images(a.frames)
     hint = None
-    n_valid = 0
+    results: list[FrameResult] = []
+    for p in files:
+        try:
+            e = est.estimate(_read(p), hint)
+        except InvalidFrameError as err:
+            log.warning("%s", err)
+            results.append(FrameResult(p.name, None, str(err)))
+            continue
+        if not e.valid:
+            log.info("%s: invalid (%s)", p.name, e.reason)
+        hint = e.pose if e.valid else hint
+        results.append(FrameResult(p.name, e))
+    return est, files, results
+
+
+def cmd_estimate(a: argparse.Namespace) -> int:
+    _, files, results = _estimate_folder(a)
     with open(a.out, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["frame", "x", "y", "theta", "residual", "valid"])
-        for p in files:
-            try:
-                e = est.estimate(_read(p), hint)
-            except InvalidFrameError as err:
-                log.warning("%s", err)
-                w.writerow([p.name, "nan", "nan", "nan", "nan", 0])
-                continue
-            if not e.valid:
-                log.info("%s: invalid (%s)", p.name, e.reason)
-            hint = e.pose if e.valid else hint
-            n_valid += e.valid
-            w.writerow([p.name, *(repr(float(v)) for v in e.pose), repr(float(e.residual)), int(e.valid)])
+        for r in results:
+            if r.estimate is None:
+                w.writerow([r.name, "nan", "nan", "nan", "nan", 0])
+            else:
+                e = r.estimate
+                w.writerow([r.name, *(repr(float(v)) for v in e.pose), repr(float(e.residual)), int(e.valid)])
+    n_valid = sum(r.valid for r in results)
     print(f"{n_valid} of {len(files)} frames valid; wrote {a.out}")
+    if a.mcap:
+        write_estimate_mcap(a.mcap, files, results, a.frame_rate, a.frames)
+        print(f"wrote {a.mcap} (frames as foxglove.CompressedImage on /camera/image, poses on /signal/pose)")
     return 0
+
+
+def cmd_check(a: argparse.Namespace) -> int:
+    est, files, results = _estimate_folder(a)
+    idx = pick(results, a.cells)
+    images = {}
+    for i in idx:
+        try:
+            images[i] = _read(files[i])
+        except InvalidFrameError:
+            images[i] = None
+    write_check_sheet(a.out, results, images, est.camera, est.layout, est.cfg.max_residual_m, a.columns)
+    n_valid = sum(r.valid for r in results)
+    print(f"{n_valid} of {len(files)} frames valid; drew {len(idx)} of them and the residual histogram: {a.out}")
+    return 0
+
+
+def _estimate_args(e: argparse.ArgumentParser, out_help: str) -> None:
+    e.add_argument("--camera", required=True, help="camera file from `calibrate`")
+    e.add_argument("--markers", required=True, help="marker layout YAML (radius_m, face_height_m, positions_obj_m)")
+    e.add_argument("--frames", required=True, help="folder of frames")
+    e.add_argument("--out", required=True, help=out_help)
+    e.add_argument(
+        "--reference", nargs="+", help="reference view(s) of a board on the plate (else the camera file's plate_pose)"
+    )
+    e.add_argument(
+        "--origin", type=_xy, action="append", help="plate X,Y (m) of the reference board's origin corner (repeatable)"
+    )
+    _frame_flags(e)
+    e.add_argument("--pattern", type=_pattern, help="reference board inner corners COLSxROWS")
+    e.add_argument("--square", type=float, help="reference board square, m")
+    e.add_argument(
+        "--max-residual-mm",
+        type=float,
+        default=EstimatorConfig().max_residual_m * 1e3,
+        help="RMS fit residual above which a frame is invalid, mm",
+    )
+    e.add_argument("--no-roi", action="store_true", help="search every frame in full (no tracking window)")
+    e.add_argument(
+        "--no-perspective-correction",
+        action="store_true",
+        help="one marker size for the whole image and no perspective bias correction of the circle centres",
+    )
 
 
 def _frame_flags(p: argparse.ArgumentParser) -> None:
@@ -241,32 +301,15 @@ def parser() -> argparse.ArgumentParser:
     c.add_argument("--free-k3", action="store_true", help="also fit k3 (default: k3 = 0)")
     c.set_defaults(func=cmd_calibrate)
     e = sub.add_parser("estimate", help="estimate object poses from a folder of frames")
-    e.add_argument("--camera", required=True, help="camera file from `calibrate`")
-    e.add_argument("--markers", required=True, help="marker layout YAML (radius_m, face_height_m, positions_obj_m)")
-    e.add_argument("--frames", required=True, help="folder of frames")
-    e.add_argument("--out", required=True, help="CSV to write")
-    e.add_argument(
-        "--reference", nargs="+", help="reference view(s) of a board on the plate (else the camera file's plate_pose)"
-    )
-    e.add_argument(
-        "--origin", type=_xy, action="append", help="plate X,Y (m) of the reference board's origin corner (repeatable)"
-    )
-    _frame_flags(e)
-    e.add_argument("--pattern", type=_pattern, help="reference board inner corners COLSxROWS")
-    e.add_argument("--square", type=float, help="reference board square, m")
-    e.add_argument(
-        "--max-residual-mm",
-        type=float,
-        default=EstimatorConfig().max_residual_m * 1e3,
-        help="RMS fit residual above which a frame is invalid, mm",
-    )
-    e.add_argument("--no-roi", action="store_true", help="search every frame in full (no tracking window)")
-    e.add_argument(
-        "--no-perspective-correction",
-        action="store_true",
-        help="one marker size for the whole image and no perspective bias correction of the circle centres",
-    )
+    _estimate_args(e, "CSV to write")
+    e.add_argument("--mcap", help="also write the frames and poses as an MCAP (opens in Foxglove like a trial log)")
+    e.add_argument("--frame-rate", type=float, default=30.0, help="frames per second for the MCAP's time stamps")
     e.set_defaults(func=cmd_estimate)
+    k = sub.add_parser("check", help="draw detections and poses of a folder of frames and the residual histogram")
+    _estimate_args(k, "sheet to write (PNG)")
+    k.add_argument("--cells", type=int, default=9, help="frames to draw (invalid ones first, up to half)")
+    k.add_argument("--columns", type=int, default=3, help="frames per row")
+    k.set_defaults(func=cmd_check)
     return ap
 
 
