@@ -7,7 +7,7 @@ and a tilt of the plate to the image plane, plus a roll) and a marker appearance
     boards/board_XX.png     ``n_boards`` checkerboard views (random poses, :func:`sample_board_poses`)
     reference_K.png         a board lying on the plate per origin in ``reference_origins`` (its inner corner
                             nearest the image's bottom-left at that plate point, axes along the plate's)
-    frames/frame_XXX.png    ``n_frames`` frames of the object at random poses, fingers lying outward
+    frames/frame_XXX.png    ``n_frames`` frames (or .jpg) of the object at random poses, fingers lying outward
     markers.yaml            the marker layout (what a user writes)
     truth.csv               frame, x, y, theta of every frame (m, rad, plate frame)
 
@@ -66,6 +66,10 @@ class LabSet:
     blur_sigma_px: float = 0.9
     vignetting: float = 0.30
     gradient: tuple[float, float] = (0.10, -0.08)
+    read_noise_dn: float = 2.0
+    shot_noise_gain: float = 0.05
+    frame_format: str = "png"  # png | jpg (frames only; boards are always png)
+    jpeg_quality: int = 92
     n_boards: int = 18
     board_pattern: tuple[int, int] = (9, 6)
     board_square_m: float = 0.02
@@ -97,6 +101,8 @@ class LabSet:
                 blur_sigma_px=self.blur_sigma_px,
                 vignetting=self.vignetting,
                 gradient=list(self.gradient),
+                read_noise_dn=self.read_noise_dn,
+                shot_noise_gain=self.shot_noise_gain,
             ),
         )
 
@@ -120,6 +126,10 @@ FOREIGN_SETS = {
             distance_m=0.45,
             tilt_deg=4.0,
             roll_deg=0.8,
+            read_noise_dn=2.5,
+            shot_noise_gain=0.08,
+            blur_sigma_px=1.1,
+            frame_format="jpg",
         ),
         LabSet(
             "wide_bright",
@@ -132,6 +142,7 @@ FOREIGN_SETS = {
             roll_deg=-1.5,
             marker_radius_m=0.004,
             blur_sigma_px=0.7,
+            reference_origins=((-0.12, 0.0), (-0.105, 0.045)),  # the board moved between two photos
         ),
     )
     for s in (base, base.with_appearance("dark"))
@@ -144,8 +155,9 @@ def _sensor(cfg: CameraConfig, seed: int) -> Sensor:
 
 
 def random_poses(n: int, rng: np.random.Generator) -> np.ndarray:
-    """(n, 3) object poses over the workspace: x ∈ [−0.1, 0.1] m, y ∈ [0.03, 0.17] m, theta over the circle."""
-    return np.c_[rng.uniform(-0.10, 0.10, n), rng.uniform(0.03, 0.17, n), rng.uniform(-np.pi, np.pi, n)]
+    """(n, 3) object poses over the workspace: x ∈ [−0.1, 0.1] m, y ∈ [0.045, 0.17] m (clear of the fingers lying
+    outward), theta over the circle."""
+    return np.c_[rng.uniform(-0.10, 0.10, n), rng.uniform(0.045, 0.17, n), rng.uniform(-np.pi, np.pi, n)]
 
 
 def write_boards(s: LabSet, root: Path) -> None:
@@ -177,9 +189,12 @@ def write_frames(s: LabSet, root: Path) -> np.ndarray:
     renderer = Renderer(truth, cfg.render, seed=s.seed + 5)
     poses = random_poses(s.n_frames, rng)
     (root / "frames").mkdir(parents=True, exist_ok=True)
-    for i, p in enumerate(poses):
+    ext = "." + s.frame_format
+    params = [cv2.IMWRITE_JPEG_QUALITY, s.jpeg_quality] if s.frame_format == "jpg" else []
+    names = [f"frame_{i:03d}{ext}" for i in range(len(poses))]
+    for name, p in zip(names, poses):
         img = renderer.render(rig_scene(p, layout, finger_angles=FINGERS_AWAY), rng)
-        cv2.imwrite(str(root / "frames" / f"frame_{i:03d}.png"), img)
+        cv2.imwrite(str(root / "frames" / name), img, params)
     pos = "".join(f"  - [{x!r}, {y!r}]\n" for x, y in mk.positions_obj_m)
     (root / "markers.yaml").write_text(
         f"radius_m: {mk.radius_m!r}\nface_height_m: {mk.face_height_m!r}\npositions_obj_m:\n{pos}"
@@ -187,8 +202,8 @@ def write_frames(s: LabSet, root: Path) -> np.ndarray:
     with open(root / "truth.csv", "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(["frame", "x", "y", "theta"])
-        for i, p in enumerate(poses):
-            w.writerow([f"frame_{i:03d}.png", *(repr(float(v)) for v in p)])
+        for name, p in zip(names, poses):
+            w.writerow([name, *(repr(float(v)) for v in p)])
     return poses
 
 
