@@ -41,6 +41,8 @@ def test_default_markers_fit_inside_both_spec_hexagons():
         ({"render": {"marker_level": 0.8}}, "camera.render.marker_level"),
         ({"log": {"format": "bmp"}}, "camera.log.format"),
         ({"lens": {}}, "camera.lens"),
+        ({"calibration": {"reference_origin_corner": "middle"}}, "camera.calibration.reference_origin_corner"),
+        ({"calibration": {"reference_y_axis": "down"}}, "camera.calibration.reference_x_axis"),  # z into the plate
     ],
 )
 def test_bad_camera_values_name_their_key(section, key):
@@ -55,6 +57,15 @@ def test_bad_marker_values_name_their_key(tmp_path):
         MarkerLayout.from_config(marker_config({"positions_obj_m": [[0, 0], [0.01, 0], [0.0, 0.03]]}))
     with pytest.raises(ConfigError, match="does not exist"):
         marker_config(tmp_path / "nope.yaml")
+    with pytest.raises(ConfigError, match=r"markers\.polarity"):
+        marker_config({"polarity": "white"})
+    with pytest.raises(ConfigError, match=r"markers\.polarity"):
+        MarkerLayout(MarkerLayout.from_config(marker_config()).positions_obj, polarity="grey")
+
+
+def test_bright_markers_are_a_valid_render_config():
+    r = camera_config({"render": {"object_level": 0.5, "marker_level": 0.95, "plate_level": 0.1}}).render
+    assert r.marker_level > r.object_level
 
 
 def test_benchmark_prints_one_json_line_per_noise_level():
