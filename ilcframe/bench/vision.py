@@ -13,6 +13,14 @@ that do not cut into the object) and compare with the ground truth. One JSON lin
     interference), estimate_tracking_median_ms (a smooth trajectory estimated with the last pose as hint),
     opencv_threads
 
+``--foreign``: instead, the foreign-camera lab sets of issue 15 (``ilcframe.vision.labset.FOREIGN_SETS``: 18
+checkerboard views, reference view(s), 60 frames each; 1280x960 f=1150 k1=-0.11 tilt 4° with JPEG frames and
+800x600 f=600 k1=-0.28 tilt 9° with two reference placements; bright and dark markers) are rendered to image
+files and run through the user's commands (``calibrate``, ``estimate`` with the default ``polarity: auto``,
+``check``); one JSON line per set: valid_fraction, position_rms_mm, position_max_mm, orientation_rms_deg (plate
+frame, no re-alignment), calibration and plate-pose figures. ``--keep DIR`` keeps the sets (with
+``plate_check.png`` and ``check.png``) under DIR. Targets: >= 95 % valid, <= 0.3 mm and <= 0.1° RMS.
+
 ``estimate_ms`` is the cold case: every frame searched in full (the random poses are unrelated). Timings are
 wall-clock means per 640x480 frame with OpenCV on one thread (``--threads``); on a shared machine they are noisy.
 """
@@ -21,7 +29,9 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import tempfile
 import time
+from pathlib import Path
 
 import cv2
 import numpy as np
@@ -29,6 +39,7 @@ import numpy as np
 from ilcframe.bench._util import emit
 from ilcframe.vision.camera_model import PinholeCamera
 from ilcframe.vision.config import CameraConfig, camera_config, marker_config, scaled_noise
+from ilcframe.vision.labset import FOREIGN_SETS, score, write_lab_set
 from ilcframe.vision.pose import PoseEstimator
 from ilcframe.vision.render import Renderer
 from ilcframe.vision.scene import ASYMMETRIC_HEXAGON, MarkerLayout, polygons_overlap, rig_scene, transform_points
@@ -143,14 +154,80 @@ def _tracking_ms(
     return float(1e3 * np.median(times))
 
 
+def run_foreign(name: str, root: Path) -> dict:
+    """Render lab set ``name`` under ``root``, calibrate, estimate and check it with the CLI; its scores."""
+    import contextlib
+    import io
+    import logging
+
+    from omegaconf import OmegaConf
+
+    from ilcframe.vision.cli import main as vision_cli
+
+    s = FOREIGN_SETS[name]
+    t0 = time.perf_counter()
+    write_lab_set(s, root)
+    t1 = time.perf_counter()
+    refs = [str(root / f"reference_{k}.png") for k in range(len(s.reference_origins))]
+    origins = [f"--origin={x},{y}" for x, y in s.reference_origins]
+    pattern = f"{s.board_pattern[0]}x{s.board_pattern[1]}"
+    cam, frames = ["--camera", str(root / "camera.yaml"), "--markers", str(root / "markers.yaml")], root / "frames"
+    boards = ["--images", str(root / "boards"), "--pattern", pattern, "--square", str(s.board_square_m)]
+    plate = ["--reference", *refs, *origins, "--reference-square", str(s.reference_square_m)]
+    steps = [
+        ["calibrate", *boards, "--out", str(root / "camera.yaml"), *plate],
+        ["estimate", *cam, "--frames", str(frames), "--out", str(root / "poses.csv")],
+        ["check", *cam, "--frames", str(frames), "--out", str(root / "check.png")],
+    ]
+    logging.getLogger("ilcframe.vision").setLevel(logging.WARNING)
+    times = []
+    for argv in steps:
+        t = time.perf_counter()
+        with contextlib.redirect_stdout(io.StringIO()):
+            if vision_cli(argv) != 0:
+                raise SystemExit(f"{name}: `{argv[0]}` failed")
+        times.append(time.perf_counter() - t)
+    info = OmegaConf.to_container(OmegaConf.load(root / "camera.yaml"))["calibration_info"]
+    return {
+        "set": name,
+        **score(root / "poses.csv", root / "truth.csv"),
+        "resolution": list(s.resolution),
+        "focal_px": s.focal_px,
+        "k1": s.distortion[0],
+        "tilt_deg": s.tilt_deg,
+        "markers": s.appearance,
+        "marker_radius_mm": 1e3 * s.marker_radius_m,
+        "reference_views": len(s.reference_origins),
+        "calibration_rms_px": info["rms_px"],
+        "plate_pose_rms_px": info["reference_rms_px"],
+        "plate_tilt_sigma_deg": info["plate_tilt_sigma_deg"],
+        "render_s": t1 - t0,
+        "calibrate_s": times[0],
+        "estimate_ms_per_frame": 1e3 * times[1] / s.n_frames,
+    }
+
+
 def main(argv: list[str]) -> None:
     ap = argparse.ArgumentParser(prog="python -m ilcframe.bench vision")
     ap.add_argument("--n", type=int, default=500, help="random poses per noise level")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--levels", default=",".join(LEVELS), help=f"comma-separated subset of {list(LEVELS)}")
     ap.add_argument("--threads", type=int, default=1, help="OpenCV threads (per-frame work is too small to share)")
+    ap.add_argument("--foreign", action="store_true", help="the foreign-camera lab sets through the CLI instead")
+    ap.add_argument("--sets", default=",".join(FOREIGN_SETS), help="with --foreign: comma-separated subset")
+    ap.add_argument("--keep", help="with --foreign: write the sets under this folder (else a temp dir)")
     a = ap.parse_args(argv)
     cv2.setNumThreads(a.threads)
+    if a.foreign:
+        for name in a.sets.split(","):
+            if name not in FOREIGN_SETS:
+                raise SystemExit(f"unknown set {name!r}; choose from {list(FOREIGN_SETS)}")
+            if a.keep:
+                emit("vision_foreign", **run_foreign(name, Path(a.keep) / name))
+            else:
+                with tempfile.TemporaryDirectory() as d:
+                    emit("vision_foreign", **run_foreign(name, Path(d)))
+        return
     base = camera_config()
     for name in a.levels.split(","):
         if name not in LEVELS:
