@@ -1,18 +1,27 @@
 """Command line for real camera frames: the same calibration and pose estimator as the simulated rig.
 
     python -m ilcframe.vision calibrate --images DIR --pattern 9x6 --square 0.01 --out camera.yaml
-           [--reference IMAGE --origin X,Y [--reference-pattern 9x6 --reference-square S]] [--free-k3]
+           [--reference IMAGE [IMAGE ...] --origin X,Y [--origin X,Y ...] [--reference-pattern 9x6
+            --reference-square S] [--origin-corner bottom-left] [--plate-x right --plate-y up]
+            [--plate-check PNG]] [--free-k3]
     python -m ilcframe.vision estimate --camera camera.yaml --markers markers.yaml --frames DIR --out poses.csv
-           [--reference IMAGE --origin X,Y --pattern 9x6 --square S] [--max-residual-mm R] [--no-roi]
+           [--reference IMAGE ... --origin X,Y ... --pattern 9x6 --square S ...] [--max-residual-mm R] [--no-roi]
+           [--no-perspective-correction] [--mcap poses.mcap [--frame-rate HZ]]
+    python -m ilcframe.vision check --camera camera.yaml --markers markers.yaml --frames DIR --out check.png
+           [the estimate options] [--cells 9 --columns 3]
 
 ``calibrate`` reads every image in DIR (png, jpg, bmp, tif), finds the checkerboard (``--pattern`` inner corners
 cols x rows, ``--square`` side in m), runs ``cv2.calibrateCamera`` and writes a camera file (resolution,
-intrinsics, RMS reprojection error). With ``--reference`` it also finds the plate: a board lying on the plate,
-its first inner corner at plate point ``--origin`` (m), its axes along the plate's x (right) and y (up).
+intrinsics, RMS reprojection error). With ``--reference`` it also finds the plate from view(s) of a board lying
+on it, the plate frame named in the image (:mod:`ilcframe.vision.plate_frame`): the board's inner corner nearest
+the image's ``--origin-corner`` is at plate point ``--origin`` (m), plate x / y run along the image directions
+``--plate-x`` / ``--plate-y``; it draws them in ``plate_check.png`` (:mod:`ilcframe.vision.plate_check`).
 
 ``estimate`` reads the frames in name order and writes ``frame,x,y,theta,residual,valid`` (m, rad, m; NaN and
-valid=0 for frames whose markers were not all found). The plate pose comes from ``--reference`` or else from the
-camera file's ``plate_pose``. Frames are read as 8-bit grayscale.
+valid=0 for frames whose markers were not all found); ``--mcap`` also writes them as a trial log
+(:mod:`ilcframe.vision.estimate_log`). The plate pose comes from ``--reference`` or else from the camera file's
+``plate_pose``. Frames are read as 8-bit grayscale; the markers' polarity comes from the markers file
+(default auto). ``check`` estimates the same way and draws the sheet of :mod:`ilcframe.vision.check_sheet`.
 """
 
 from __future__ import annotations
@@ -71,6 +80,19 @@ def _xy(text: str) -> tuple[float, float]:
     except ValueError:
         raise argparse.ArgumentTypeError(f"expected X,Y in metres, got {text!r}") from None
     return x, y
+
+
+def _positive(kind: type) -> object:
+    def parse(text: str) -> float:
+        try:
+            v = kind(text)
+        except ValueError:
+            v = 0
+        if not v > 0:
+            raise argparse.ArgumentTypeError(f"expected a positive {kind.__name__}, got {text!r}")
+        return v
+
+    return parse
 
 
 def _images(folder: str) -> list[Path]:
@@ -303,12 +325,14 @@ def parser() -> argparse.ArgumentParser:
     e = sub.add_parser("estimate", help="estimate object poses from a folder of frames")
     _estimate_args(e, "CSV to write")
     e.add_argument("--mcap", help="also write the frames and poses as an MCAP (opens in Foxglove like a trial log)")
-    e.add_argument("--frame-rate", type=float, default=30.0, help="frames per second for the MCAP's time stamps")
+    e.add_argument(
+        "--frame-rate", type=_positive(float), default=30.0, help="frames per second for the MCAP's time stamps"
+    )
     e.set_defaults(func=cmd_estimate)
     k = sub.add_parser("check", help="draw detections and poses of a folder of frames and the residual histogram")
     _estimate_args(k, "sheet to write (PNG)")
-    k.add_argument("--cells", type=int, default=9, help="frames to draw (invalid ones first, up to half)")
-    k.add_argument("--columns", type=int, default=3, help="frames per row")
+    k.add_argument("--cells", type=_positive(int), default=9, help="frames to draw (invalid ones first, up to half)")
+    k.add_argument("--columns", type=_positive(int), default=3, help="frames per row")
     k.set_defaults(func=cmd_check)
     return ap
 
