@@ -4,7 +4,8 @@ Top: a grid of frames (valid ones evenly spread over the folder, then every inva
 each zoomed on its markers, with the detected marker centres (cyan rings), the layout placed at the estimated
 pose and projected back through the calibrated camera (magenta triangle and crosses: where the markers should be
 if the pose is right, so a misfit shows as a cross off its ring), the object's x / y axes at the pose (red /
-green, 30 mm), and a caption ``x, y, theta, residual``; an invalid frame gets a red frame and its reason.
+green, 30 mm), and a caption ``x, y, theta, residual``; an invalid frame gets a red frame, the markers that were
+found (orange rings) and its reason.
 Bottom: the histogram of the fit residuals (RMS over the three markers of |R p_i + t − q_i|, mm) of every valid
 frame, the ``max_residual_m`` threshold marked, and the valid count.
 """
@@ -24,7 +25,7 @@ from ilcframe.vision.plate_check import CYAN, GREEN, RED, WHITE, text
 from ilcframe.vision.pose import PoseEstimate
 from ilcframe.vision.scene import MarkerLayout, transform_points
 
-MAGENTA = (220, 60, 220)
+MAGENTA, ORANGE = (220, 60, 220), (0, 150, 255)
 
 
 @dataclass(frozen=True)
@@ -66,7 +67,9 @@ def draw_frame(
     W, H = camera.size
     est = res.estimate
     x0, y0, w, h = 0, 0, W, H  # the part of the frame shown: around the markers when there are any
-    seen = est.markers_px[np.all(np.isfinite(est.markers_px), axis=1)] if est is not None else np.zeros((0, 2))
+    seen = np.zeros((0, 2))
+    if est is not None:
+        seen = est.markers_px[np.all(np.isfinite(est.markers_px), axis=1)] if est.valid else est.blobs_px
     if len(seen):
         w, h = round(W * zoom), round(H * zoom)
         c = seen.mean(axis=0)
@@ -107,6 +110,8 @@ def draw_frame(
         )
         text(cell, cap, (round(6 * s), cell.shape[0] - round(10 * s)), 0.7 * s, WHITE)
     else:
+        for m in seen:  # the markers that were found, in orange
+            cv2.circle(cell, px(m), max(3, round(r_px * 1.6)), ORANGE, max(1, round(2 * s)), cv2.LINE_AA)
         cv2.rectangle(cell, (0, 0), (cell.shape[1] - 1, cell.shape[0] - 1), RED, max(3, round(6 * s)))
         lines = textwrap.wrap(f"{res.name}: INVALID - {res.reason}", 70)[:4]
         for i, line in enumerate(lines):

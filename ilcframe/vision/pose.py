@@ -69,7 +69,8 @@ def rigid_fit(p: np.ndarray, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 @dataclass(frozen=True)
 class PoseEstimate:
     """One frame's estimate. pose (3,) x, y, theta (NaN when not valid); residual m; markers_px (3, 2) the
-    marker centres in layout order (NaN where unknown); reason says why a frame is invalid ("" when valid)."""
+    marker centres in layout order (NaN where unknown); reason says why a frame is invalid ("" when valid);
+    polarity the one the markers were searched in; blobs_px (k, 2) the markers found in an invalid frame."""
 
     pose: np.ndarray
     residual: float
@@ -79,10 +80,14 @@ class PoseEstimate:
     n_found: int = 0
     used_roi: bool = False
     polarity: str = ""
+    blobs_px: np.ndarray = field(default_factory=lambda: np.zeros((0, 2)))
 
 
-def _invalid(reason: str, n_found: int = 0, residual: float = np.nan, used_roi: bool = False) -> PoseEstimate:
-    return PoseEstimate(np.full(3, np.nan), residual, False, reason, np.full((3, 2), np.nan), n_found, used_roi)
+def _invalid(
+    reason: str, n_found: int = 0, residual: float = np.nan, used_roi: bool = False, blobs: object = None
+) -> PoseEstimate:
+    b = np.zeros((0, 2)) if blobs is None else np.asarray(blobs, float).reshape(-1, 2)
+    return PoseEstimate(np.full(3, np.nan), residual, False, reason, np.full((3, 2), np.nan), n_found, used_roi, "", b)
 
 
 class PoseEstimator:
@@ -176,7 +181,7 @@ class PoseEstimator:
                 found.append(b.centre)
         if len(found) < 3:
             why = f"; rejected: {sorted(set(reasons))}" if reasons else ""
-            return _invalid(f"marker lost: found {len(found)} of 3 markers{why}", len(found))
+            return _invalid(f"marker lost: found {len(found)} of 3 markers{why}", len(found), blobs=found)
         px = np.array(found)
         q = self.camera.backproject_to_plane(px, lay.face_height)
         triples = np.array(list(itertools.combinations(range(len(px)), 3)))
@@ -186,11 +191,11 @@ class PoseEstimator:
         best = order[0]
         if res[best] > cfg.max_residual_m:
             return _invalid(
-                f"markers do not fit the layout: residual {res[best] * 1e3:.2f} mm", len(px), float(res[best])
+                f"markers do not fit the layout: residual {res[best] * 1e3:.2f} mm", len(px), float(res[best]), blobs=px
             )
         if len(order) > 1 and res[order[1]] < 2 * cfg.max_residual_m:
-            return _invalid("ambiguous marker assignment", len(px), float(res[best]))
+            return _invalid("ambiguous marker assignment", len(px), float(res[best]), blobs=px)
         pose, r = self._corrected(px[assign[best]], poses[best], float(res[best]))
         if r > cfg.max_residual_m:
-            return _invalid(f"markers do not fit the layout: residual {r * 1e3:.2f} mm", len(px), r)
+            return _invalid(f"markers do not fit the layout: residual {r * 1e3:.2f} mm", len(px), r, blobs=px)
         return PoseEstimate(pose, r, True, "", px[assign[best]], len(px), False)

@@ -15,8 +15,13 @@ import numpy as np
 import pytest
 
 from ilcframe.recording.reader import read_trial
+from ilcframe.vision.camera_model import PinholeCamera
 from ilcframe.vision.cli import main
-from ilcframe.vision.labset import FOREIGN_SETS, score, write_boards, write_frames
+from ilcframe.vision.config import EstimatorConfig
+from ilcframe.vision.labset import FINGERS_AWAY, FOREIGN_SETS, random_poses, score, write_boards, write_frames
+from ilcframe.vision.pose import PoseEstimator
+from ilcframe.vision.render import Renderer
+from ilcframe.vision.scene import MarkerLayout, rig_scene
 
 CAMERAS = ("hd", "wide")  # 1280x960 f=1150 k1=-0.11 tilt 4 deg (jpg frames); 800x600 f=600 k1=-0.28 tilt 9 deg
 
@@ -128,3 +133,24 @@ def test_estimate_writes_an_mcap_trial_log(lab, tmp_path):
     assert rec.frames[0].format == "jpeg"  # the hd set's frames are JPEG files, logged as they are
     img = cv2.imdecode(np.frombuffer(rec.frames[0].data, np.uint8), cv2.IMREAD_GRAYSCALE)
     assert img.shape == (960, 1280)
+
+
+@pytest.mark.parametrize("name", ["hd_bright", "wide_dark"])
+def test_detection_holds_under_strong_blur_uneven_light_and_noise(name):
+    # the true camera (no calibration error): what is left is the detector's. 2 px blur, 60 % vignetting, a 25-30 %
+    # lighting gradient, 5 DN read noise; measured 40/40 frames valid, 0.02-0.04 mm RMS
+    s = dataclasses.replace(
+        FOREIGN_SETS[name], blur_sigma_px=2.0, vignetting=0.6, gradient=(0.3, -0.25), read_noise_dn=5.0
+    )
+    cfg = s.camera()
+    truth = PinholeCamera.from_config(cfg)
+    layout = MarkerLayout.from_config(s.markers())
+    renderer = Renderer(truth, cfg.render, seed=1)
+    est = PoseEstimator(truth, layout, EstimatorConfig(perspective_correction=True))
+    rng = np.random.default_rng(5)
+    err = []
+    for p in random_poses(12, rng):
+        e = est.estimate(renderer.render(rig_scene(p, layout, finger_angles=FINGERS_AWAY), rng))
+        assert e.valid, e.reason
+        err.append(np.hypot(*(e.pose[:2] - p[:2])))
+    assert np.sqrt(np.mean(np.square(err))) < 0.1e-3
