@@ -86,3 +86,17 @@ def test_two_placements_of_the_board_pin_the_plate_better_than_one():
     assert bad.rms_px > 10 * both.rms_px
     with pytest.raises(CalibrationError, match="not found"):
         plate_pose_from_views([np.full((480, 640), 128, np.uint8)], TRUTH.K, TRUTH.dist, (9, 6), SQ, [PlateFrameSpec()])
+
+
+def test_a_board_lying_upside_down_gives_the_named_frame_not_the_boards():
+    # issue 15: the board's own frame (corner (0, 0), its printing) is turned 180 deg against the plate's; the
+    # frame named in the image (bottom-left corner at (-0.12, 0), x right, y up) is the plate's all the same
+    turn = np.diag([-1.0, -1.0, 1.0])  # 180 deg about the plate normal
+    o = np.array([0.12, 0.15, 0.0])  # the board's corner (0, 0), now at the top right
+    img = render_board(TRUTH, CFG.render, TRUTH.R @ turn, TRUTH.R @ o + TRUTH.t, (9, 6), SQ, np.random.default_rng(6))
+    R, t, err = plate_pose_from_view(img, TRUTH.K, TRUTH.dist, (9, 6), SQ, ORIGIN)
+    assert err < 0.3
+    np.testing.assert_allclose(R.T @ TRUTH.R, np.eye(3), atol=0.02)
+    g = np.stack(np.meshgrid(np.linspace(-0.15, 0.15, 5), np.linspace(-0.05, 0.25, 5)), -1).reshape(-1, 2)
+    e = TRUTH.with_pose(R, t).backproject_to_plane(TRUTH.project_at_height(g, 0.01), 0.01) - g
+    assert np.sqrt(np.mean(np.sum(e**2, axis=1))) < 0.4e-3
