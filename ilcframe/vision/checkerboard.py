@@ -3,8 +3,9 @@
 Board frame: x along the ``cols`` inner corners, y along the ``rows``, z = x × y out of the printed face;
 inner corner (i, j) at (i s, j s, 0), i < cols, j < rows. Square (a, b), a = 0..cols, b = 0..rows, covers
 [(a−1) s, a s] × [(b−1) s, b s] and is black when a + b is even, so the square diagonally before corner (0, 0)
-is black; with cols + 1 and rows + 1 of different parity that fixes the board's orientation (a 180° turn
-swaps the colours there). A white margin of one square surrounds the pattern.
+is black (a 180° turn swaps the colours there when cols + 1 and rows + 1 differ in parity; the plate frame is
+not read from the printing but named in the image, :mod:`ilcframe.vision.plate_frame`). A white margin of one
+square surrounds the pattern.
 
 A board pose is (R_cb, t_cb): X_c = R_cb X_b + t_cb. Views for calibration are drawn by
 :func:`sample_board_poses`: the board centre on a ray through a random pixel of the central image area at a

@@ -94,7 +94,10 @@ class PoseEstimator:
     """Marker detection + back-projection + rigid fit with a calibrated camera.
 
     camera: intrinsics from calibration and the plate pose (from a reference view or the config), never the
-    renderer's ground truth. layout: the marker layout. cfg: thresholds.
+    renderer's ground truth. layout: the marker layout (its ``polarity``). cfg: thresholds.
+
+    With ``polarity: auto`` the estimator remembers the polarity of the last valid frame and searches it first;
+    the result of a frame does not depend on that order unless the frame would be valid in both polarities.
     """
 
     def __init__(self, camera: PinholeCamera, layout: MarkerLayout, cfg: EstimatorConfig):
