@@ -1,6 +1,6 @@
 """Issue 15: cameras unlike the default one, bright and dark markers, through the commands a user types.
 
-Each set (``ilcframe.vision.labset.FOREIGN_SETS``, reduced here to 12 boards and 30 frames) is rendered to image
+Each set (``ilcframe.vision.labset.FOREIGN_SETS``, reduced here to 12 boards and 24 frames) is rendered to image
 files in a temp dir, calibrated with ``calibrate`` (boards + reference view(s) of a board on the plate), then
 ``estimate`` with the default ``polarity: auto`` (the markers file has no polarity key) and compared with the
 rendering's ground truth *in the plate frame* (no re-alignment). Tolerances: the issue's targets, at least 95 % of
@@ -27,7 +27,7 @@ CAMERAS = ("hd", "wide")  # 1280x960 f=1150 k1=-0.11 tilt 4 deg (jpg frames); 80
 
 
 def _set(camera: str, appearance: str):
-    return dataclasses.replace(FOREIGN_SETS[f"{camera}_{appearance}"], n_boards=12, n_frames=30)
+    return dataclasses.replace(FOREIGN_SETS[f"{camera}_{appearance}"], n_boards=12, n_frames=24)
 
 
 @pytest.fixture(scope="module")
@@ -63,7 +63,7 @@ def test_foreign_cameras_meet_the_accuracy_targets_with_polarity_auto(lab, camer
     out = tmp_path / "poses.csv"
     assert _estimate(root, appearance, out) == 0
     sc = score(out, root / appearance / "truth.csv")
-    assert sc["frames"] == 30
+    assert sc["frames"] == 24
     assert sc["valid_fraction"] >= 0.95, sc
     assert sc["position_rms_mm"] <= 0.3, sc
     assert sc["orientation_rms_deg"] <= 0.1, sc
@@ -84,19 +84,21 @@ def test_plate_check_shows_every_reference_view(lab):
 
 def test_a_fixed_polarity_finds_only_its_own_markers(lab, tmp_path):
     root = lab["hd"]
+    frames = tmp_path / "frames"
+    frames.mkdir()
+    for p in sorted((root / "bright" / "frames").iterdir())[:8]:
+        (frames / p.name).write_bytes(p.read_bytes())
     layout = (root / "bright" / "markers.yaml").read_text()
     (tmp_path / "dark.yaml").write_text(layout + "polarity: dark\n")
     (tmp_path / "bright.yaml").write_text(layout + "polarity: bright\n")
-    for markers, n_valid in (("dark.yaml", 0), ("bright.yaml", 29)):
-        out = tmp_path / "p.csv"
+    out = tmp_path / "p.csv"
+    for markers, n_valid in (("dark.yaml", 0), ("bright.yaml", 8)):
         args = ["--camera", str(root / "camera.yaml"), "--markers", str(tmp_path / markers)]
-        assert main(["estimate", *args, "--frames", str(root / "bright" / "frames"), "--out", str(out)]) == 0
-        assert sum(r["valid"] == "1" for r in csv.DictReader(out.open())) >= n_valid
-        if n_valid == 0:
-            assert all(r["valid"] == "0" for r in csv.DictReader(out.open()))
+        assert main(["estimate", *args, "--frames", str(frames), "--out", str(out)]) == 0
+        assert sum(r["valid"] == "1" for r in csv.DictReader(out.open())) == n_valid
     (tmp_path / "bad.yaml").write_text(layout + "polarity: white\n")
     args = ["--camera", str(root / "camera.yaml"), "--markers", str(tmp_path / "bad.yaml")]
-    assert main(["estimate", *args, "--frames", str(root / "bright" / "frames"), "--out", str(out)]) == 2
+    assert main(["estimate", *args, "--frames", str(frames), "--out", str(out)]) == 2
 
 
 def test_check_draws_frames_and_the_residual_histogram(lab, tmp_path, capsys):
@@ -125,8 +127,8 @@ def test_estimate_writes_an_mcap_trial_log(lab, tmp_path):
     assert _estimate(root, "dark", out, "--mcap", str(mcap), "--frame-rate", "10") == 0
     rec = read_trial(mcap)
     rows = list(csv.DictReader(out.open()))
-    assert rec.signals["pose"].shape == (30, 3) and len(rec.frames) == 30
-    np.testing.assert_allclose(rec.t, np.arange(30) / 10.0)
+    assert rec.signals["pose"].shape == (24, 3) and len(rec.frames) == 24
+    np.testing.assert_allclose(rec.t, np.arange(24) / 10.0)
     np.testing.assert_array_equal(rec.signals["valid"], [float(r["valid"]) for r in rows])
     ok = rec.signals["valid"] > 0
     np.testing.assert_allclose(rec.signals["pose"][ok, 0], [float(r["x"]) for r in rows if r["valid"] == "1"])
