@@ -25,6 +25,7 @@ FILTER_KINDS = ("none", "constant_velocity")
 FRAME_FORMATS = ("jpeg", "png")
 PLATE_POSE_SOURCES = ("reference_view", "config")
 CALIBRATION_SOURCES = ("rendered", "file")
+MARKER_POLARITIES = ("auto", "dark", "bright")
 
 
 @dataclass(frozen=True)
@@ -98,9 +99,10 @@ class RenderConfig:
             v = getattr(self, name)
             check(0.0 <= v <= 1.0, f"render.{name}", f"must be a reflectance in [0, 1], got {v}")
         check(
-            self.object_level - self.marker_level >= 0.2,
+            abs(self.object_level - self.marker_level) >= 0.2,
             "render.marker_level",
-            "markers need contrast against the object face (object_level - marker_level >= 0.2)",
+            "markers need contrast against the object face (|object_level - marker_level| >= 0.2; "
+            "darker markers or brighter ones)",
         )
         check(1 <= self.supersample <= 8, "render.supersample", f"got {self.supersample}", "1..8")
         check(1 <= self.body_supersample <= 4, "render.body_supersample", f"got {self.body_supersample}", "1..4")
@@ -133,6 +135,11 @@ class CalibrationConfig:
     seed: int = 20240611
     plate_pose_source: str = "reference_view"
     reference_origin_m: list[float] = field(default_factory=lambda: [-0.12, 0.0])
+    # the plate frame named in the reference view: the board's inner corner nearest this image corner is at
+    # reference_origin_m; plate x and y run along these image directions (see ilcframe.vision.plate_frame)
+    reference_origin_corner: str = "bottom-left"
+    reference_x_axis: str = "right"
+    reference_y_axis: str = "up"
     reference_square_m: float = 0.03
     board_supersample: int = 8  # rendered boards are drawn this many times finer (corner accuracy)
 
@@ -159,6 +166,21 @@ class CalibrationConfig:
             ", ".join(PLATE_POSE_SOURCES),
         )
         check(len(self.reference_origin_m) == 2, "calibration.reference_origin_m", "needs [x, y] in metres")
+        corners = ("bottom-left", "bottom-right", "top-left", "top-right")
+        check(
+            self.reference_origin_corner in corners,
+            "calibration.reference_origin_corner",
+            f"got {self.reference_origin_corner!r}",
+            ", ".join(corners),
+        )
+        pairs = {("right", "up"), ("up", "left"), ("left", "down"), ("down", "right")}
+        check(
+            (self.reference_x_axis, self.reference_y_axis) in pairs,
+            "calibration.reference_x_axis",
+            f"x {self.reference_x_axis!r}, y {self.reference_y_axis!r} (reference_y_axis) is not a plate frame with z "
+            "toward the camera",
+            "(x, y) = (right, up), (up, left), (left, down) or (down, right)",
+        )
         check(
             1 <= self.board_supersample <= 16, "calibration.board_supersample", f"got {self.board_supersample}", "1..16"
         )
@@ -191,6 +213,10 @@ class EstimatorConfig:
     area_tolerance: float = 0.4  # relative blob-area deviation from the expected marker area
     ring_tolerance: float = 0.25  # ring around a marker: allowed deviation from the face, fraction of contrast
     max_candidates: int = 10
+    # true: the marker size expected at each image position and the perspective bias of circle centres removed
+    # (ilcframe.vision.circle_centre; on for real frames); false: one size from the image centre, no correction
+    # (the in-loop camera's default, which keeps the campaigns' numbers)
+    perspective_correction: bool = False
     filter: FilterConfig = field(default_factory=FilterConfig)
 
     def __post_init__(self) -> None:
@@ -262,9 +288,12 @@ class MarkerConfig:
     face_height_m: float = 0.010  # the marker face above the plate (the object's thickness)
     # typed loosely because OmegaConf will not coerce ints inside nested lists; checked and made float below
     positions_obj_m: list[Any] = field(default_factory=lambda: [[0.030, -0.008], [-0.020, 0.022], [0.000, -0.026]])
+    # dark: markers darker than the face; bright: white / retro-reflective dots; auto: decided per frame
+    polarity: str = "auto"
 
     def __post_init__(self) -> None:
         check(self.radius_m > 0, "radius_m", "must be > 0")
+        check(self.polarity in MARKER_POLARITIES, "polarity", f"got {self.polarity!r}", ", ".join(MARKER_POLARITIES))
         check(self.face_height_m >= 0, "face_height_m", "must be >= 0")
         rows = self.positions_obj_m
         ok = len(rows) == 3 and all(
