@@ -257,7 +257,9 @@ def cmd_check(a: argparse.Namespace) -> int:
 
 def _estimate_args(e: argparse.ArgumentParser, out_help: str) -> None:
     e.add_argument("--camera", required=True, help="camera file from `calibrate`")
-    e.add_argument("--markers", required=True, help="marker layout YAML (radius_m, face_height_m, positions_obj_m)")
+    e.add_argument("--markers", required=True,
+                   help="marker layout: a YAML file (radius_m, face_height_m, positions_obj_m, polarity) or the "
+                   "name of a markers config (conf/markers, or a user's config dir on hydra.searchpath)")
     e.add_argument("--frames", required=True, help="folder of frames")
     e.add_argument("--out", required=True, help=out_help)
     e.add_argument(
@@ -338,7 +340,10 @@ def parser() -> argparse.ArgumentParser:
 
 
 def main(argv: list[str] | None = None) -> int:
-    args = parser().parse_args(argv)
+    from ilcframe.config.store import take_searchpath_args
+
+    # hydra.searchpath=[file:///abs/dir] anywhere: --camera/--markers may then name configs of the user's dir
+    args = parser().parse_args(take_searchpath_args(sys.argv[1:] if argv is None else argv))
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
     try:
         return int(args.func(args))

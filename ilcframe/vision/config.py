@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from omegaconf import OmegaConf
+from omegaconf import DictConfig, OmegaConf
 
 from ilcframe.config.sections import check, typed_section
 from ilcframe.errors import ConfigError
@@ -304,11 +304,20 @@ class MarkerConfig:
 
 
 def _load(cfg: Mapping[str, Any] | str | Path | None, schema: type, key: str) -> Any:
+    """A YAML path, or a config name of group ``key`` (``markers: default``, or one in a user's config dir on the
+    search path), or a mapping; a file's defaults list names only its schema, which typed_section applies."""
     if isinstance(cfg, str | Path):
         path = Path(cfg)
-        if not path.is_file():
-            raise ConfigError(key, f"config file {path} does not exist")
-        cfg = OmegaConf.load(path)
+        if path.is_file():
+            cfg = OmegaConf.load(path)
+            if isinstance(cfg, DictConfig) and "defaults" in cfg:
+                cfg = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "defaults"])
+        elif isinstance(cfg, str) and path.suffix == "" and "/" not in cfg:
+            from ilcframe.config.store import compose_group
+
+            cfg = compose_group(key, cfg)
+        else:
+            raise ConfigError(key, f"config file {path} does not exist", f"a YAML file, or the name of a {key} config")
     return typed_section(cfg, schema, key)
 
 
