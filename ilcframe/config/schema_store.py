@@ -1,4 +1,4 @@
-"""Registering config schemas (frozen dataclasses) in Hydra's ConfigStore.
+"""Registering config schemas (frozen dataclasses) as structured configs for composition.
 
 A schema ``Schema`` registered as ``schema/<area>/<name>`` can be named in a YAML file's defaults list, e.g.
 ``- /schema/finger@plant: plant`` in an experiment file or ``- /schema/wholearm@_here_: rig`` in a group file; the
@@ -18,7 +18,8 @@ from ilcframe.config.sections import writable
 
 
 def store_schemas(store: Any, area: str, schemas: Mapping[str, type]) -> None:
-    """Store each ``name -> dataclass`` of ``schemas`` under group ``schema/<area>`` of ``store``."""
+    """Store each ``name -> dataclass`` of ``schemas`` under group ``schema/<area>`` of ``store`` (anything with
+    ConfigStore's ``store(group, name, node)``: :data:`ilcframe.config.schema_source.SCHEMAS` in practice)."""
     for name, schema in schemas.items():
         node = OmegaConf.structured(schema)
         writable(node)  # a frozen dataclass gives read-only nodes; composition must merge values into them

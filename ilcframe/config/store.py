@@ -10,8 +10,9 @@
 - :func:`compose_config` composes a primary config (``config``, ``plan``) as Hydra does;
   :func:`compose_group` composes one group option (a task's ``object: my_pentagon``) through the same search
   path, so a name resolves the same way wherever it is written.
-- :func:`register_schemas` puts every area's config schemas (dataclasses) into Hydra's ConfigStore, so that
-  composition itself checks types; it is called before any composition.
+- :func:`register_schemas` makes every area's config schemas (dataclasses) available to Hydra, so that
+  composition itself checks types; it is called before any composition and imports an area's schemas only
+  when a config names one of them.
 """
 
 from __future__ import annotations
@@ -19,7 +20,6 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
-from importlib.metadata import entry_points
 from pathlib import Path
 from typing import Any
 
@@ -27,7 +27,6 @@ from omegaconf import DictConfig, OmegaConf
 
 from ilcframe.errors import ConfigError
 
-SCHEMA_ENTRY_POINT_GROUP = "ilcframe.schemas"
 _registered = False
 _searchpath: list[str] = []  # the user's search path of the last composition made here (outside @hydra.main)
 
@@ -48,19 +47,17 @@ def conf_dir() -> Path:
 
 
 def register_schemas() -> None:
-    """Register the config schemas of every installed area (entry-point group ``ilcframe.schemas``), once."""
+    """Make the areas' config schemas available to every composition in this process: a Hydra config source
+    that registers an area's schemas when one of them is first asked for (:mod:`ilcframe.config.schema_source`)."""
     global _registered
     if _registered:
         return
-    from hydra.core.config_store import ConfigStore
+    from hydra.core.plugins import Plugins
 
-    from ilcframe.config.campaign import CampaignConfig
-    from ilcframe.config.schema_store import store_schemas
+    from ilcframe.config.schema_source import SchemaSearchPath, SchemaSource
 
-    store = ConfigStore.instance()
-    store_schemas(store, "core", {"campaign": CampaignConfig})
-    for ep in sorted(entry_points(group=SCHEMA_ENTRY_POINT_GROUP), key=lambda e: e.name):
-        ep.load()(store)
+    Plugins.instance().register(SchemaSource)
+    Plugins.instance().register(SchemaSearchPath)
     _registered = True
 
 

@@ -1,4 +1,5 @@
-"""Config schemas in Hydra's ConfigStore: composition type-checks every section, and a default has one home.
+"""Config schemas served to Hydra (ilcframe.config.schema_source): composition type-checks every section,
+and a default has one home.
 
 Each area's ``schemas.py`` registers its section dataclasses as ``schema/<area>/<section>``; the YAML files name
 them in their defaults lists. The dataclass is the one home of a default: a YAML value equal to its schema's
@@ -15,7 +16,7 @@ import yaml
 from _support import CONF
 from omegaconf import OmegaConf
 
-from ilcframe.config.store import compose_config, register_schemas
+from ilcframe.config.store import compose_config
 from ilcframe.errors import ConfigError
 
 EXPERIMENTS = sorted(p.stem for p in (CONF / "experiment").glob("*.yaml"))
@@ -23,12 +24,10 @@ IDENTITY_KEYS = {"name", "rig", "object"}
 
 
 def _schemas() -> dict[tuple[str, str], object]:
-    from hydra.core.config_store import ConfigStore
+    from ilcframe.config.schema_source import SCHEMAS, register_all
 
-    register_schemas()
-    repo = ConfigStore.instance().repo["schema"]
-    return {(area, name.removesuffix(".yaml")): node.node for area, group in repo.items()
-            for name, node in group.items()}
+    register_all()
+    return {tuple(path.split("/")[1:]): node for path, node in SCHEMAS.nodes.items()}
 
 
 def _schema_entries(doc: dict) -> list[tuple[str, str, str]]:
@@ -91,3 +90,15 @@ def test_no_yaml_file_repeats_a_schema_default():
             copies += [f"{path.relative_to(CONF)}: {c}" for c in _copies(values, default, package)]
     assert named >= 20  # every group and experiment file names its schemas
     assert not copies, "values equal to their schema's default (drop them from the YAML):\n" + "\n".join(copies)
+
+
+def test_composing_one_experiment_imports_no_other_area():
+    import subprocess
+    import sys
+
+    code = ("import sys; from ilcframe.config.store import compose_config; "
+            "c = compose_config('config', ['experiment=finger']); "
+            "print(sorted({m.split('.')[1] for m in sys.modules if m.startswith('ilcframe.')}))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    areas = {"finger", "hand", "tendon", "wholearm"} & set(eval(out))
+    assert areas == {"finger"}, out
