@@ -14,6 +14,15 @@ campaign:
   divergence_factor: 10.0     # diverged when the primary metric > factor x trial 1's (or NaN/inf)
   fault_policy: continue      # continue | stop, after a failed trial (object dropped, ...)
   progress: true
+  live: false                 # true: a Foxglove WebSocket server streams the running trial (docs/plant_protocol.md)
+  live_port: 8765             # ws://localhost:<live_port>; 0 picks a free port
+  live_decimation: 5          # stream every n-th sample of the running trial
+
+plant:                        # how to reach the plant (an experiment file adds what the plant is)
+  remote: null                # HOST:PORT of `python -m ilcframe.rig serve ...`; null = the simulator in process
+  retries: 0                  # re-sends of a trial whose plant was lost (timeout, disconnect) before the run stops
+  timeout_s: 10.0             # longest silence from the plant during a trial (it sends a heartbeat every second)
+  token: null                 # shared token a server not on localhost requires (or $ILCFRAME_PLANT_TOKEN)
 
 hydra:
   run:

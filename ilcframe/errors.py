@@ -60,3 +60,20 @@ class RunDirError(IlcError):
 
 class CorruptTrialError(IlcError):
     """A trial log file is truncated or corrupt; the message names the file."""
+
+
+class PlantError(IlcError):
+    """A plant in another process (``ilcframe.plant``) could not run a trial; nothing of that trial is committed."""
+
+
+class PlantRefusedError(PlantError):
+    """The plant refused a trial request before moving anything; ``reason`` is the protocol's error name
+    (``limit``, ``shape``, ``non_finite``, ``unauthorized``, ``version``, ``experiment``, ...)."""
+
+    def __init__(self, reason: str, detail: str):
+        self.reason, self.detail = reason, detail
+        super().__init__(f"the plant refused the request ({reason}): {detail}")
+
+
+class PlantLostError(PlantError):
+    """The plant did not answer in time or disconnected during a trial (after ``plant.retries`` retries)."""

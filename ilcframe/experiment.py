@@ -33,14 +33,14 @@ from importlib.metadata import EntryPoint, entry_points
 from typing import Any, Protocol
 
 import numpy as np
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf
 
 from ilcframe.config.sections import check, typed_section
 from ilcframe.errors import ConfigError
 from ilcframe.signals import TrialRecord
 
 __all__ = ["ENTRY_POINT_GROUP", "Experiment", "Learner", "Memory", "build_experiment", "check", "experiment_builder",
-           "experiment_names", "register_experiment", "typed_section"]
+           "experiment_names", "register_experiment", "typed_section", "without_plant_link"]
 
 Memory = dict[str, np.ndarray]
 
@@ -125,12 +125,30 @@ def experiment_builder(name: str) -> Builder:
     return builder
 
 
+#: keys of the ``plant`` section that say how to reach the plant (``ilcframe.plant``), not what it is; they are
+#: removed before a builder sees the section
+PLANT_LINK_KEYS = ("remote", "retries", "timeout_s", "token")
+
+
+def without_plant_link(cfg: DictConfig) -> DictConfig:
+    """``cfg`` without :data:`PLANT_LINK_KEYS` in its ``plant`` section (and without the section if that empties it)."""
+    plant = cfg.get("plant")
+    if not isinstance(plant, DictConfig) or not any(key in plant for key in PLANT_LINK_KEYS):
+        return cfg
+    out = OmegaConf.to_container(cfg, resolve=False)
+    for key in PLANT_LINK_KEYS:
+        out["plant"].pop(key, None)
+    if not out["plant"]:
+        del out["plant"]
+    return OmegaConf.create(out)
+
+
 def build_experiment(cfg: DictConfig) -> Experiment:
     """Build the experiment named by ``cfg.experiment_name``."""
     name = cfg.get("experiment_name")
     if not isinstance(name, str):
         raise ConfigError("experiment_name", f"must name an experiment, got {name!r}", ", ".join(experiment_names()))
-    return experiment_builder(name)(cfg)
+    return experiment_builder(name)(without_plant_link(cfg))
 
 
 def asdict(obj: Any) -> dict[str, Any]:

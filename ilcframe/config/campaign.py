@@ -9,6 +9,8 @@ Keys (all validated; a bad one raises ConfigError naming ``campaign.<key>``):
 - ``fault_policy``      what a failed trial (object dropped, ...) does: ``continue`` from the last good memory,
                         or ``stop`` the campaign.
 - ``progress``          show a progress bar on stderr.
+- ``live``              stream the running campaign to Foxglove over WebSocket (``ilcframe.live``) on
+                        ``live_port`` (0: a free port), every ``live_decimation``-th sample.
 """
 
 from __future__ import annotations
@@ -28,6 +30,9 @@ class CampaignConfig:
     divergence_factor: float = 10.0
     fault_policy: str = "continue"
     progress: bool = True
+    live: bool = False
+    live_port: int = 8765
+    live_decimation: int = 5
 
     def __post_init__(self) -> None:
         check(self.n_trials >= 1, "n_trials", f"must be a positive integer, got {self.n_trials}", ">= 1")
@@ -38,6 +43,8 @@ class CampaignConfig:
             "divergence_factor",
             f"must be > 1 (a multiple of trial 1's error), got {self.divergence_factor}",
         )
+        check(0 <= self.live_port <= 65535, "live_port", f"must be a TCP port, got {self.live_port}", "0..65535")
+        check(self.live_decimation >= 1, "live_decimation", f"must be >= 1, got {self.live_decimation}")
         check(
             self.fault_policy in FAULT_POLICIES,
             "fault_policy",
@@ -48,4 +55,6 @@ class CampaignConfig:
 
 #: keys that may change on resume without making the stored memory meaningless
 RESUMABLE_KEYS = ("campaign.n_trials", "campaign.tol", "campaign.divergence_factor", "campaign.progress",
-                  "campaign.fault_policy")
+                  "campaign.fault_policy", "campaign.live", "campaign.live_port", "campaign.live_decimation",
+                  # where the plant runs, not what it is: a run may resume against a rig back on another port
+                  "plant.remote", "plant.retries", "plant.timeout_s", "plant.token")

@@ -23,6 +23,7 @@ from ilcframe.experiment import check, typed_section
 from ilcframe.finger.model import lifted_closed_loop
 from ilcframe.finger.rig import FingerRigConfig, SingleFingerRig
 from ilcframe.learning.learners import NormOptimalLearner, PDLearnerConfig, PDTypeLearner, make_qfilter
+from ilcframe.plant.contract import InputSpec, Observer, PlantOutput, check_request, run_split_trial
 from ilcframe.signals import TrialRecord, time_grid
 from ilcframe.trajectories import concatenate, hold, quintic
 
@@ -107,23 +108,22 @@ class FingerExperiment:
             self.learner = NormOptimalLearner(cfg.learner, (self.t.size, 1), qf, G=G)
         else:
             self.learner = PDTypeLearner(cfg.learner, (self.t.size, 1), qf)
+        self.plant = FingerPlant(cfg.plant, cfg.controller, self.t.size)
+
+    def plant_inputs(self, memory, k: int) -> dict[str, np.ndarray]:
+        """The reference and the learned feedforward trial k sends to the rig, each (N,)."""
+        ff = np.ascontiguousarray(memory[self.learner.key][:, 0], dtype=float)
+        return {"theta_desired": self.theta_d, "omega_desired": self.omega_d, "feedforward": ff}
 
     def run_trial(self, memory, k: int, rng: np.random.Generator) -> TrialRecord:
-        c, g = self.cfg.plant, self.cfg.controller
-        n = self.t.size
-        ff = memory[self.learner.key][:, 0]
-        rig = SingleFingerRig(c, self.theta_d[0])
-        noise = rng.normal(0.0, c.torque_noise_std, size=n) if c.torque_noise_std > 0 else np.zeros(n)
-        meas, true, u, applied = (np.zeros(n) for _ in range(4))
-        for i in range(n):
-            meas[i], w = rig.encoder()
-            true[i] = rig.true_state()[0]
-            u[i] = g.kP * (self.theta_d[i] - meas[i]) + g.kD * (self.omega_d[i] - w) + ff[i]
-            if i < n - 1:
-                applied[i] = rig.step(u[i], noise[i])
-        applied[-1] = applied[-2]
-        err = self.theta_d - meas
-        true_err = self.theta_d - true
+        return run_split_trial(self, memory, k, rng)
+
+    def evaluate(self, memory, k: int, inputs, out: PlantOutput) -> TrialRecord:
+        """Errors, metrics and the record from the rig's raw signals (each (N,))."""
+        theta_d, ff = inputs["theta_desired"], inputs["feedforward"]
+        meas, true, u, applied = (out.signals[n] for n in ("measured", "actual", "command", "applied_torque"))
+        err = theta_d - meas
+        true_err = theta_d - true
         finite = bool(np.all(np.isfinite(true_err)))
         metrics = {
             "rms_joint_error_rad": float(np.sqrt(np.mean(true_err**2))) if finite else math.inf,
@@ -133,7 +133,7 @@ class FingerExperiment:
         return TrialRecord(
             t=self.t,
             signals={
-                "desired": self.theta_d[:, None], "actual": true[:, None], "measured": meas[:, None],
+                "desired": theta_d[:, None], "actual": true[:, None], "measured": meas[:, None],
                 "command": u[:, None], "applied_torque": applied[:, None], "feedforward": ff[:, None],
                 "error": err[:, None],
             },
@@ -143,6 +143,42 @@ class FingerExperiment:
                   "channel_names": {name: ["joint"] for name in ("desired", "actual", "measured", "command",
                                                             "applied_torque", "feedforward", "error")}},
         )
+
+
+class FingerPlant:
+    """The rig's side of a trial (ilcframe.plant contract): the PD loop of eq. 6 around the Pymunk finger, run
+    on the rig's own controller, given the reference and the feedforward."""
+
+    def __init__(self, rig: FingerRigConfig, gains: PDGains, n: int):
+        self.rig, self.gains, self.n = rig, gains, n
+
+    def input_specs(self) -> dict[str, InputSpec]:
+        lim = self.rig.tau_limit
+        return {"theta_desired": InputSpec((self.n,), unit="rad"), "omega_desired": InputSpec((self.n,), unit="rad/s"),
+                "feedforward": InputSpec((self.n,), -lim, lim, "N m")}
+
+    def check(self, inputs) -> None:
+        """Nothing beyond the specs: the rig turns freely and saturates the total command itself."""
+
+    def execute(self, inputs, k: int, rng: np.random.Generator, observe: Observer | None = None) -> PlantOutput:
+        """Measured (encoder) and true angle, command and applied torque, each (N,)."""
+        check_request(self, inputs)
+        c, g, n = self.rig, self.gains, self.n
+        theta_d, omega_d, ff = inputs["theta_desired"], inputs["omega_desired"], inputs["feedforward"]
+        rig = SingleFingerRig(c, theta_d[0])
+        noise = rng.normal(0.0, c.torque_noise_std, size=n) if c.torque_noise_std > 0 else np.zeros(n)
+        meas, true, u, applied = (np.zeros(n) for _ in range(4))
+        for i in range(n):
+            meas[i], w = rig.encoder()
+            true[i] = rig.true_state()[0]
+            u[i] = g.kP * (theta_d[i] - meas[i]) + g.kD * (omega_d[i] - w) + ff[i]
+            if i < n - 1:
+                applied[i] = rig.step(u[i], noise[i])
+            if observe is not None:
+                observe(i * c.control_dt, {"desired": theta_d[i:i + 1], "measured": meas[i:i + 1],
+                                           "command": u[i:i + 1]})
+        applied[-1] = applied[-2]
+        return PlantOutput({"measured": meas, "actual": true, "command": u, "applied_torque": applied})
 
 
 def build(cfg: DictConfig) -> FingerExperiment:

@@ -33,7 +33,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from ilcframe.config.campaign import CampaignConfig
-from ilcframe.errors import DivergenceError, RunDirError
+from ilcframe.errors import ConfigError, DivergenceError, PlantError, RunDirError
 from ilcframe.experiment import Experiment, build_experiment, typed_section
 from ilcframe.runner import ledger as ledger_mod
 from ilcframe.runner import outputs, rundir
@@ -71,12 +71,12 @@ class TrialManager:
         run_dir = Path(run_dir)
         container = rundir.resolved_container(cfg if isinstance(cfg, DictConfig) else OmegaConf.create(cfg))
         typed_section(container.get("campaign"), CampaignConfig, "campaign")
-        experiment = build_experiment(OmegaConf.create(container))
         if (run_dir / rundir.RUN_JSON).exists():
             raise RunDirError(
                 f"{run_dir} already holds a run; continue it with `python -m ilcframe resume={run_dir}` "
                 "or choose another hydra.run.dir"
             )
+        experiment = _campaign_experiment(container)
         run_dir.mkdir(parents=True, exist_ok=True)
         self = cls(run_dir, container, experiment)
         self.logs.mkdir(exist_ok=True)
@@ -92,7 +92,7 @@ class TrialManager:
     def open(cls, run_dir: str | Path, container: dict[str, Any]) -> TrialManager:
         """Open an existing run with an (already checked) config; repairs what a crash left behind."""
         run_dir = Path(run_dir)
-        experiment = build_experiment(OmegaConf.create(container))
+        experiment = _campaign_experiment(container)
         self = cls(run_dir, container, experiment)
         state = ledger_mod.read_ledger(self.ledger_path)
         ledger_mod.repair_ledger(self.ledger_path, state)
@@ -110,6 +110,7 @@ class TrialManager:
         info = rundir.read_run_json(run_dir)
         info.update(status="running", n_trials=self.campaign.n_trials)
         info.pop("diverged", None)
+        info.pop("plant_error", None)
         rundir.write_run_json(run_dir, info)
         return self
 
@@ -128,7 +129,11 @@ class TrialManager:
         try:
             for k in range(k_done + 1, camp.n_trials + 1):
                 t0 = time.perf_counter()
-                record = exp.run_trial(memory, k, trial_rng(camp.seed, k))
+                try:
+                    record = exp.run_trial(memory, k, trial_rng(camp.seed, k))
+                except PlantError as e:
+                    status, message = self._plant_stopped(k, e)
+                    break
                 log_rel = f"logs/trial_{step_name(k)}.mcap"
                 digest = self._write_log(record, k, log_rel)
                 value = record.metrics.get(primary, math.nan)
@@ -168,6 +173,7 @@ class TrialManager:
         finally:
             if bar is not None:
                 bar.close()
+            _close(exp)
         if not message:
             message = f"completed {len(entries)} trials"
         self._refresh(entries, status)
@@ -196,12 +202,51 @@ class TrialManager:
     def _n_committed(self) -> int:
         return len(ledger_mod.read_ledger(self.ledger_path).entries)
 
+    def _plant_stopped(self, k: int, e: PlantError) -> tuple[str, str]:
+        """A plant that refused or was lost: trial k is not committed (nothing of it was written); resume reruns it."""
+        log.error("trial %d: %s", k, e)
+        self._set_status("running", plant_error={"k": k, "error": type(e).__name__, "message": str(e)})
+        return "stopped", f"trial {k} not run: {e}"
+
     def _diverged(self, k: int, record, why: str, entries: list[dict[str, Any]]) -> CampaignResult:
         msg = (f"trial {k} diverged: {why}. The run is marked diverged; memory/last still holds the memory after "
                f"trial {k - 1}. Lower the learning gains, or raise campaign.divergence_factor and resume.")
         self._refresh(entries, "diverged")
         self._set_status("diverged", diverged={"k": k, "reason": why, "metrics": record.metrics})
         raise DivergenceError(msg)
+
+
+def _campaign_experiment(container: dict[str, Any]) -> Experiment:
+    """The experiment as this campaign drives it: its plant in another process if ``plant.remote`` is set
+    (:mod:`ilcframe.plant`), its trials streamed to Foxglove if ``campaign.live`` (:mod:`ilcframe.live`)."""
+    cfg = OmegaConf.create(container)
+    camp = typed_section(cfg.get("campaign"), CampaignConfig, "campaign")
+    plant = container.get("plant")
+    if not isinstance(plant, dict) or plant.get("remote") is None:
+        exp = build_experiment(cfg)
+    else:
+        try:
+            from ilcframe.plant.remote import campaign_experiment  # pyzmq: only for a remote plant
+        except ImportError as e:
+            raise ConfigError("plant.remote", f"a remote plant needs pyzmq ({e})",
+                              "pip install 'ilcframe[rig]'") from None
+        exp = campaign_experiment(cfg)
+    if not camp.live:
+        return exp
+    from ilcframe.live import live_experiment
+
+    try:
+        return live_experiment(exp, camp)
+    except Exception:
+        _close(exp)
+        raise
+
+
+def _close(exp: Experiment) -> None:
+    """Release what a wrapped experiment holds (a plant connection, the live server)."""
+    close = getattr(exp, "close", None)
+    if callable(close):
+        close()
 
 
 def _divergence(metrics: dict[str, float], value: float, ref: float | None, factor: float) -> str | None:

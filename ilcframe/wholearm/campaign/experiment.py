@@ -29,6 +29,7 @@ from omegaconf import DictConfig, OmegaConf
 
 from ilcframe.errors import PlanMismatchError
 from ilcframe.experiment import Memory, check, typed_section
+from ilcframe.plant.contract import PlantOutput, run_split_trial
 from ilcframe.signals import TrialRecord
 from ilcframe.vision.config import camera_config, marker_config
 from ilcframe.vision.scene import MarkerLayout
@@ -42,6 +43,7 @@ from ilcframe.wholearm.campaign.config import (
 from ilcframe.wholearm.campaign.learner import WholeArmLearner
 from ilcframe.wholearm.campaign.mismatch import true_layouts, true_markers
 from ilcframe.wholearm.campaign.plan import PlanSourceConfig, plan_reference
+from ilcframe.wholearm.campaign.plant import WholeArmPlant, trial_data
 from ilcframe.wholearm.campaign.push import PushConfig, push_reference
 from ilcframe.wholearm.campaign.record import METRICS, PRIMARY, build_record
 from ilcframe.wholearm.campaign.reference import Reference
@@ -79,17 +81,25 @@ class WholeArmExperiment:
     metrics = METRICS
     primary_metric = PRIMARY
 
-    def __init__(self, name: str, ref: Reference, learner: WholeArmLearner, runner: TrialRunner, trial: TrialConfig):
+    def __init__(self, name: str, ref: Reference, learner: WholeArmLearner, runner: TrialRunner, trial: TrialConfig,
+                 tau_limit: float):
         self.name, self.ref, self.learner, self.runner, self.trial = name, ref, learner, runner, trial
+        self.plant = WholeArmPlant(runner, tau_limit)
 
-    def run_trial(self, memory: Memory, k: int, rng: np.random.Generator) -> TrialRecord:
+    def plant_inputs(self, memory: Memory, k: int) -> dict[str, np.ndarray]:
+        """The reference and the feedforwards (``tau_V``, ``tau_T``) trial k sends to the rig, each (N,)."""
         if not np.array_equal(memory.get("reference_digest"), self.learner.digest):
             raise PlanMismatchError(
                 f"trial {k}: the memory was learned on another reference than {self.ref.source!r}; "
                 "the plan changed since the run started (re-plan gave other data, or another plan file)"
             )
-        data = self.runner.run(memory, k, rng)
-        return build_record(self.ref, data, (memory["tau_V"], memory["tau_T"]), self.trial)
+        return {**self.plant.reference, "tau_V": memory["tau_V"], "tau_T": memory["tau_T"]}
+
+    def run_trial(self, memory: Memory, k: int, rng: np.random.Generator) -> TrialRecord:
+        return run_split_trial(self, memory, k, rng)
+
+    def evaluate(self, memory: Memory, k: int, inputs, out: PlantOutput) -> TrialRecord:
+        return build_record(self.ref, trial_data(out), (memory["tau_V"], memory["tau_T"]), self.trial)
 
 
 def _section(cfg: DictConfig, key: str) -> Any:
@@ -118,5 +128,5 @@ def build_wholearm(cfg: DictConfig) -> WholeArmExperiment:
     )
     runner = TrialRunner(ref, rig_true, obj_true, camera, real_markers, trial, faults)
     learner = WholeArmLearner(learner_cfg, ref, rig_true.tau_limit)
-    return WholeArmExperiment(str(cfg.get("experiment_name")), ref, learner, runner, trial)
+    return WholeArmExperiment(str(cfg.get("experiment_name")), ref, learner, runner, trial, rig_true.tau_limit)
 

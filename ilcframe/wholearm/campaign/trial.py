@@ -127,8 +127,9 @@ class TrialRunner:
             body = self.rig.h.obj  # the object's Pymunk body; its frame is at the centre of mass
             body.apply_impulse_at_local_point(tuple(float(v) for v in inj.impulse_Ns), (0.0, 0.0))
 
-    def run(self, memory: Memory, k: int, rng: np.random.Generator) -> TrialData:
-        """Trial k with the feedforward in ``memory`` (``tau_V``, ``tau_T``); ``rng`` draws the camera noise."""
+    def run(self, memory: Memory, k: int, rng: np.random.Generator, observe=None) -> TrialData:
+        """Trial k with the feedforward in ``memory`` (``tau_V``, ``tau_T``); ``rng`` draws the camera noise;
+        ``observe(t, sample)``, if given, sees every sample (``ilcframe.plant.contract.Observer``)."""
         ref, n = self.ref, self.ref.n
         nan2, nan3 = np.full((n, 2), np.nan), np.full((n, 3), np.nan)
         d = TrialData(
@@ -161,6 +162,8 @@ class TrialRunner:
             d.tau_command[i], d.tau_motor[i] = st.tau_command, st.tau_motor
             self._contacts(d, i, st.contacts)
             d.n_run = i + 1
+            if observe is not None:
+                observe(float(ref.t[i]), {"theta": st.theta, "pose_true": st.pose, "command": st.tau_command})
             try:
                 m = self.camera(float(ref.t[i]), self._scene(st.pose, st.twist, st.theta))
             except MarkerLostError as e:
