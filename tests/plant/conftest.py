@@ -97,8 +97,8 @@ def rig_thread():
 
     made = []
 
-    def start(overrides: list[str], **kw) -> PlantServer:
-        server = PlantServer(build_experiment(compose_config("config", overrides)), "127.0.0.1", 0, **kw)
+    def start(overrides: list[str], port: int = 0, **kw) -> PlantServer:
+        server = PlantServer(build_experiment(compose_config("config", overrides)), "127.0.0.1", port, **kw)
         stop = threading.Event()
         thread = threading.Thread(target=server.serve, args=(stop, 20), daemon=True)
         thread.start()
