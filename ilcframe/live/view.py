@@ -3,7 +3,7 @@
 Open Foxglove, "Open connection", ``ws://localhost:8765`` (``campaign.live_port``). Topics and schemas are those of
 the trial logs (``ilcframe.recording.schemas``), so a layout made for the MCAP logs works live:
 
-    /signals/<name>   ilcframe.SignalSample {t, value}: while trial k runs, every ``live_decimation``-th sample of
+    /signals/<name>   ilcframe.SignalSample {t, value, k}: while trial k runs, every ``live_decimation``-th sample of
                       the signals its plant reports (finger: desired, measured, command; whole-arm: theta,
                       pose_true, command); when it ends, the other signals of its record, decimated alike
     /camera/image     foxglove.CompressedImage: the trial's camera frames, when the trial ends
@@ -11,7 +11,9 @@ the trial logs (``ilcframe.recording.schemas``), so a layout made for the MCAP l
     /trial/live       {k, state: "running" | "done", t}: which trial is in flight
 
 Log times are wall-clock nanoseconds (a live view's time axis); each message also carries the trial time ``t``.
-Non-finite values are sent as null. Publishing costs nothing when no client is subscribed to a channel.
+Non-finite values are sent as null. A client sees a channel once it is advertised and it has subscribed: the
+signal channels appear with trial 1's first sample, so a client connected before the campaign may miss a few of
+them; from trial 2 on it gets every one. Publishing costs nothing when no client is subscribed to a channel.
 """
 
 from __future__ import annotations
@@ -61,7 +63,7 @@ class LiveView:
         except Exception as e:  # the SDK raises its own error types for a busy port
             raise ConfigError("campaign.live_port", f"cannot start the live view on {host}:{port}: {e}",
                               "a free port, or 0 for any") from None
-        self.port = self.server.port()
+        self.port = int(self.server.port)
         self._channels: dict[str, Any] = {}
         self.summary = self._channel(S.TOPIC_SUMMARY, S.SCHEMA_SUMMARY, S.schema_bytes(S.SCHEMA_SUMMARY))
         self.live = self._channel(TOPIC_LIVE, "ilcframe.TrialLive", S.dumps(_LIVE_SCHEMA).encode())
@@ -90,7 +92,7 @@ class LiveView:
 
     def sample(self, k: int, t: float, values: Mapping[str, np.ndarray]) -> None:
         for name, v in values.items():
-            self._log(self._signal(name), {"t": float(t), "value": _clean(v)})
+            self._log(self._signal(name), {"t": float(t), "value": _clean(v), "k": k})
 
     def trial_finished(self, k: int, record: TrialRecord, streamed: set[str]) -> None:
         step = self.decimation
@@ -100,7 +102,7 @@ class LiveView:
             ch = self._signal(name)
             a = np.asarray(arr, dtype=float)
             for i in range(0, a.shape[0], step):
-                self._log(ch, {"t": float(record.t[i]), "value": _clean(a[i])})
+                self._log(ch, {"t": float(record.t[i]), "value": _clean(a[i]), "k": k})
         for f in record.frames:
             sec, nsec = divmod(time.time_ns(), 1_000_000_000)
             self._log(self.image, {"timestamp": {"sec": sec, "nsec": nsec}, "frame_id": f.frame_id,

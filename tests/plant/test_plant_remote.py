@@ -15,7 +15,6 @@ from ilcframe.plant.codec import VERSION, seed_json
 from ilcframe.runner.manager import TrialManager
 from ilcframe.runner.seeding import trial_rng
 
-
 FINGER = ["experiment=finger", "campaign.progress=false"]
 
 
@@ -113,6 +112,6 @@ def test_serving_beyond_localhost_needs_a_token():
 
 
 def test_bad_remote_address_is_one_config_error(tmp_path):
-    with pytest.raises(ConfigError, match="plant.remote.*HOST:PORT"):
+    with pytest.raises(ConfigError, match=r"plant\.remote.*HOST:PORT"):
         TrialManager.start(tmp_path / "r", compose_config([*FINGER, "plant.remote=nohost"]))
     assert not (tmp_path / "r").exists()
