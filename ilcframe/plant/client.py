@@ -73,6 +73,7 @@ class PlantClient:
         self.sock: zmq.Socket | None = None
         self._ids = itertools.count(1)
         self._session = os.urandom(4).hex()
+        self.last_execute_s: float | None = None
 
     def close(self) -> None:
         self._drop()
@@ -102,6 +103,7 @@ class PlantClient:
         head, arrays, blobs = self._exchange(header, inputs, observe)
         frames = [CameraFrame(t=float(m["t"]), data=data, format=str(m.get("format", "jpeg")),
                               frame_id=str(m.get("frame_id", "camera"))) for m, data in blobs]
+        self.last_execute_s = head.get("execute_s")  # the plant's own time for the trial (for the overhead)
         return PlantOutput(signals=dict(arrays), frames=frames, info=dict(head.get("info") or {}))
 
     def _exchange(self, header: dict[str, Any], arrays, observe: Observer | None):

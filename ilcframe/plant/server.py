@@ -165,9 +165,10 @@ class PlantServer:
         log.info("trial %d: executing", k)
         out = self.experiment.plant.execute(inputs, k, rng, observe)
         self.n_trials += 1
-        log.info("trial %d: done in %.3f s", k, time.monotonic() - t0)
-        self._send(peer, {"type": "result", "id": rid, "k": k, "info": out.info}, out.signals,
-                   frame_blobs(out.frames))
+        execute_s = time.monotonic() - t0
+        log.info("trial %d: done in %.3f s", k, execute_s)
+        self._send(peer, {"type": "result", "id": rid, "k": k, "execute_s": execute_s, "info": out.info},
+                   out.signals, frame_blobs(out.frames))
 
 
 def _json_floats(values: dict[str, list[float]]) -> dict[str, list[float | None]]:
