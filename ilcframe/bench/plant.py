@@ -11,7 +11,8 @@ both alike. Printed (JSON line ``plant_overhead`` per experiment):
 - ``protocol_s``: median over trials of (remote wall - remote execution) - (in-process wall - in-process execution):
   what the remote path adds (encoding, transfer, waking the other process, decoding), independent of how fast the
   two processes happen to simulate on a shared machine;
-- ``overhead_fraction``: protocol_s / in_process_s. Target: < 0.05 on localhost.
+- ``overhead_fraction``: protocol_s / in_process_s. Target: < 0.05 on localhost;
+- ``hello_rtt_s``: median round trip of a ``hello`` (no trial): the transport's floor on this machine.
 
 Options: ``--trials N`` (default 6; the finger runs 5N, its trials are short), ``--quick`` (the whole-arm push
 reference instead of the planned task).
@@ -61,6 +62,12 @@ def measure(name: str, overrides: list[str], n_trials: int, tmp: Path) -> None:
     client = PlantClient(PlantLink(f"127.0.0.1:{int((tmp / f'{name}.port').read_text())}", timeout_s=120), exp.name)
     remote = RemoteExperiment(exp, client)
     try:
+        client.hello()
+        rtt = []
+        for _ in range(20):  # the floor: one small request and reply, nothing executed
+            t0 = time.perf_counter()
+            client.hello()
+            rtt.append(time.perf_counter() - t0)
         memory = exp.learner.initial()
         local_s, local_exec, remote_s, remote_exec = [], [], [], []
         for k in range(1, n_trials + 1):
@@ -88,7 +95,7 @@ def measure(name: str, overrides: list[str], n_trials: int, tmp: Path) -> None:
     frac = protocol / med(local_s)
     emit("plant_overhead", experiment=exp.name, n_trials=n_trials, in_process_s=round(med(local_s), 4),
          remote_s=round(med(remote_s), 4), execute_in_process_s=round(med(local_exec), 4),
-         execute_remote_s=round(med(remote_exec), 4), protocol_s=round(protocol, 5),
+         execute_remote_s=round(med(remote_exec), 4), protocol_s=round(protocol, 5), hello_rtt_s=round(med(rtt), 5),
          overhead_fraction=round(frac, 4), target_fraction=0.05, meets_target=frac < 0.05,
          n_frames=len(rec.frames), n_samples=int(rec.t.size))
 
