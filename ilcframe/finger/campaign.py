@@ -23,7 +23,7 @@ from ilcframe.experiment import check, typed_section
 from ilcframe.finger.model import lifted_closed_loop
 from ilcframe.finger.rig import FingerRigConfig, SingleFingerRig
 from ilcframe.learning.learners import NormOptimalLearner, PDLearnerConfig, PDTypeLearner, make_qfilter
-from ilcframe.plant.contract import InputSpec, Observer, PlantOutput, check_request, run_split_trial
+from ilcframe.plant.contract import InputSpec, Observer, PlantOutput, run_split_trial
 from ilcframe.signals import TrialRecord, time_grid
 from ilcframe.trajectories import concatenate, hold, quintic
 
@@ -162,7 +162,6 @@ class FingerPlant:
 
     def execute(self, inputs, k: int, rng: np.random.Generator, observe: Observer | None = None) -> PlantOutput:
         """Measured (encoder) and true angle, command and applied torque, each (N,)."""
-        check_request(self, inputs)
         c, g, n = self.rig, self.gains, self.n
         theta_d, omega_d, ff = inputs["theta_desired"], inputs["omega_desired"], inputs["feedforward"]
         rig = SingleFingerRig(c, theta_d[0])

@@ -7,10 +7,12 @@ An experiment that offers its plant splits its trial in two (``run_trial`` stays
     record = experiment.evaluate(memory, k, inputs, output)  the campaign part: errors, metrics, TrialRecord
 
 ``rng`` is the trial's Generator, rebuilt on the plant's side from the seed that travels with the request, so a
-remote trial draws the same noise as an in-process one. A plant checks every request before moving anything
-(:func:`check_request`): the named inputs with their exact shapes, float64, finite, within the limits of
-:class:`InputSpec`, then the plant's own ``check`` (e.g. that the reference is the one it is configured for).
-A refusal raises :class:`~ilcframe.errors.PlantRefusedError` with the protocol's reason name.
+remote trial draws the same noise as an in-process one. A served plant checks every request before moving anything
+(:func:`check_request`, called by the server): the named inputs with their exact shapes, float64, finite, within the
+limits of :class:`InputSpec`, then the plant's own ``check`` (e.g. that the reference is the one it is configured
+for). A refusal raises :class:`~ilcframe.errors.PlantRefusedError` with the protocol's reason name. In process the
+simulator runs the request as it always did (saturating the command at the motor limit), so in-process results and
+the runner's divergence handling are unchanged; a rig must never be asked for what it cannot do.
 """
 
 from __future__ import annotations
@@ -63,7 +65,7 @@ class Plant(Protocol):
 
     def execute(self, inputs: Mapping[str, np.ndarray], k: int, rng: np.random.Generator,
                 observe: Observer | None = None) -> PlantOutput:
-        """Trial k: check the request (:func:`check_request`), run it, return the raw signals."""
+        """Trial k: run it, return the raw signals (a server has checked the request with :func:`check_request`)."""
         ...
 
 

@@ -23,7 +23,7 @@ import zmq
 
 from ilcframe.errors import ConfigError, IlcError, PlantRefusedError
 from ilcframe.plant.codec import VERSION, ProtocolError, decode, encode, frame_blobs, rng_from_seed
-from ilcframe.plant.contract import SplitExperiment
+from ilcframe.plant.contract import SplitExperiment, check_request
 
 log = logging.getLogger(__name__)
 
@@ -162,6 +162,7 @@ class PlantServer:
                 last = now
             count += 1
 
+        check_request(self.experiment.plant, inputs)  # before anything moves
         log.info("trial %d: executing", k)
         out = self.experiment.plant.execute(inputs, k, rng, observe)
         self.n_trials += 1

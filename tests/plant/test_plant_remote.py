@@ -115,3 +115,36 @@ def test_bad_remote_address_is_one_config_error(tmp_path):
     with pytest.raises(ConfigError, match=r"plant\.remote.*HOST:PORT"):
         TrialManager.start(tmp_path / "r", compose_config([*FINGER, "plant.remote=nohost"]))
     assert not (tmp_path / "r").exists()
+
+
+def test_a_remote_plant_streams_progress_samples_while_it_runs(rig_thread):
+    from ilcframe.experiment import build_experiment
+    from ilcframe.plant.remote import RemoteExperiment
+
+    server = rig_thread(FINGER)
+    exp = build_experiment(compose_config(FINGER))
+    remote = RemoteExperiment(exp, PlantClient(PlantLink(f"127.0.0.1:{server.port}", timeout_s=20), "finger"))
+    seen = []
+    try:
+        rec = remote.run_trial_observed(exp.learner.initial(), 1, trial_rng(0, 1),
+                                        lambda t, v: seen.append((t, v)), 10)
+    finally:
+        remote.close()
+    assert [t for t, _ in seen] == pytest.approx(rec.t[::10].tolist(), abs=1e-12)
+    assert np.array([v["measured"][0] for _, v in seen]).tobytes() == rec.signals["measured"][::10, 0].tobytes()
+    assert set(seen[0][1]) == {"desired", "measured", "command"}
+
+
+def test_a_campaign_whose_feedforward_exceeds_the_rig_limit_stops_uncommitted(tmp_path, rig_thread):
+    """In process the simulator saturates (the runner's divergence rule catches this campaign); a served plant
+    refuses the first request beyond its torque limit, and the campaign stops with that trial uncommitted."""
+    args = [*FINGER, "campaign.n_trials=10", "learner.kLP=400", "learner.kLD=0", "learner.q_filter.cutoff_hz=null",
+            "campaign.divergence_factor=1000"]
+    server = rig_thread(args)
+    result = TrialManager.start(tmp_path, compose_config([*args, f"plant.remote=127.0.0.1:{server.port}"])).run()
+    info = json.loads((tmp_path / "run.json").read_text())
+    k = info["plant_error"]["k"]
+    assert result.status == "stopped" and info["status"] == "stopped" and k >= 2
+    assert "(limit)" in info["plant_error"]["message"] and "7.0 N m" in info["plant_error"]["message"]
+    assert len((tmp_path / "ledger.jsonl").read_text().splitlines()) == k - 1 == server.n_trials
+    assert not (tmp_path / "logs" / f"trial_{k:06d}.mcap").exists()

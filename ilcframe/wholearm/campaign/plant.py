@@ -15,7 +15,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from ilcframe.errors import PlantRefusedError
-from ilcframe.plant.contract import InputSpec, Observer, PlantOutput, check_request
+from ilcframe.plant.contract import InputSpec, Observer, PlantOutput
 from ilcframe.wholearm.campaign.faults import Fault
 from ilcframe.wholearm.campaign.trial import TrialData, TrialRunner
 
@@ -51,7 +51,6 @@ class WholeArmPlant:
 
     def execute(self, inputs: Mapping[str, np.ndarray], k: int, rng: np.random.Generator,
                 observe: Observer | None = None) -> PlantOutput:
-        check_request(self, inputs)
         d = self.runner.run({"tau_V": inputs["tau_V"], "tau_T": inputs["tau_T"]}, k, rng, observe)
         fault = None if d.fault is None else {"kind": d.fault.kind, "t": d.fault.t, "message": d.fault.message}
         info = {"n_frames": d.n_frames, "n_valid_frames": d.n_valid_frames, "n_run": d.n_run, "fault": fault}
