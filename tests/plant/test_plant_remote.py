@@ -46,31 +46,29 @@ def test_wholearm_remote_campaign_equals_in_process_frames_included(tmp_path, ri
     assert len(frames) >= 3 and frames[0].data[:2] in (b"\xff\xd8", b"\x89P")
 
 
-def _finger_inputs(n=401, **change):
-    from ilcframe.experiment import build_experiment
-
-    exp = build_experiment(compose_config(FINGER))
-    inputs = exp.plant_inputs(exp.learner.initial(), 1)
-    inputs.update(change)
-    return inputs
-
-
-@pytest.mark.parametrize(("change", "reason", "words"), [
+REFUSALS = [
     ({"feedforward": np.full(401, 7.5)}, "limit", "above its limit 7.0 N m"),
     ({"feedforward": np.r_[np.zeros(400), np.nan]}, "non_finite", "first at flat index 400"),
     ({"feedforward": np.zeros(400)}, "shape", "shape (400,)"),
     ({"extra": np.zeros(401)}, "inputs", "unexpected ['extra']"),
     ({"feedforward": np.zeros(401, dtype=np.int64)}, "dtype", "float64"),
-])
-def test_the_plant_refuses_bad_requests_by_name_and_keeps_serving(rig_thread, change, reason, words):
+]
+
+
+def test_the_plant_refuses_bad_requests_by_name_and_keeps_serving(rig_thread):
+    from ilcframe.experiment import build_experiment
+
     server = rig_thread(FINGER)
+    exp = build_experiment(compose_config(FINGER))
+    good = exp.plant_inputs(exp.learner.initial(), 1)
     client = PlantClient(PlantLink(f"127.0.0.1:{server.port}", timeout_s=20), "finger")
     try:
-        with pytest.raises(PlantRefusedError) as e:
-            client.run_trial(1, seed_json(trial_rng(0, 1)), _finger_inputs(**change))
-        assert e.value.reason == reason and words in e.value.detail
+        for change, reason, words in REFUSALS:
+            with pytest.raises(PlantRefusedError) as e:
+                client.run_trial(1, seed_json(trial_rng(0, 1)), {**good, **change})
+            assert e.value.reason == reason and words in e.value.detail, (reason, e.value.detail)
         assert server.n_trials == 0  # refused before anything moved
-        out = client.run_trial(1, seed_json(trial_rng(0, 1)), _finger_inputs())
+        out = client.run_trial(1, seed_json(trial_rng(0, 1)), good)
         assert out.signals["measured"].shape == (401,) and server.n_trials == 1
     finally:
         client.close()
