@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import hmac
 import ipaddress
+import json
 import logging
 import threading
 import time
@@ -109,7 +110,7 @@ class PlantServer:
             else:
                 raise ProtocolError("bad_request", f"unknown message type {kind!r} (hello, trial)")
         except ProtocolError as e:
-            self._error(peer, rid, e.reason, e.detail)
+            self._error(peer, rid if rid is not None else _request_id(frames), e.reason, e.detail)
         except PlantRefusedError as e:
             self._error(peer, rid, e.reason, e.detail)
         except _TrialTimeout as e:
@@ -170,6 +171,15 @@ class PlantServer:
         log.info("trial %d: done in %.3f s", k, execute_s)
         self._send(peer, {"type": "result", "id": rid, "k": k, "execute_s": execute_s, "info": out.info},
                    out.signals, frame_blobs(out.frames))
+
+
+def _request_id(frames) -> Any:
+    """The id of a request that failed to decode, if its header is JSON at all (so the client can match the error)."""
+    try:
+        head = json.loads(frames[0].bytes)
+        return head.get("id") if isinstance(head, dict) else None
+    except (IndexError, ValueError, AttributeError):
+        return None
 
 
 def _json_floats(values: dict[str, list[float]]) -> dict[str, list[float | None]]:

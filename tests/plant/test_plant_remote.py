@@ -93,12 +93,13 @@ def test_wrong_experiment_token_and_version_are_refused(rig_thread):
     ctx = zmq.Context()
     sock = ctx.socket(zmq.DEALER)
     sock.connect(f"tcp://127.0.0.1:{server.port}")
-    sock.send_multipart([json.dumps({"protocol": "ilcframe.plant", "version": 99, "type": "hello"}).encode()])
+    sock.send_multipart([json.dumps({"protocol": "ilcframe.plant", "version": 99, "type": "hello", "id": "v99"})
+                         .encode()])
     assert sock.poll(20000)
     reply = json.loads(sock.recv_multipart()[0])
     sock.close(0)
     ctx.term()
-    assert reply["type"] == "error" and reply["reason"] == "version"
+    assert reply["type"] == "error" and reply["reason"] == "version" and reply["id"] == "v99"
 
 
 def test_serving_beyond_localhost_needs_a_token():
