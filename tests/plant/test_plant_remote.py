@@ -147,3 +147,20 @@ def test_a_campaign_whose_feedforward_exceeds_the_rig_limit_stops_uncommitted(tm
     assert "(limit)" in info["plant_error"]["message"] and "7.0 N m" in info["plant_error"]["message"]
     assert len((tmp_path / "ledger.jsonl").read_text().splitlines()) == k - 1 == server.n_trials
     assert not (tmp_path / "logs" / f"trial_{k:06d}.mcap").exists()
+
+
+def test_cli_with_no_rig_listening_fails_with_one_line_and_leaves_no_run(tmp_path):
+    import socket
+
+    from _support import ROOT, run_cli
+
+    with socket.socket() as s:  # a port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    run_dir = tmp_path / "run"
+    p = run_cli([*FINGER, f"plant.remote=127.0.0.1:{port}", "plant.timeout_s=0.5", f"hydra.run.dir={run_dir}"],
+                cwd=ROOT)
+    assert p.returncode == 2, p.stderr
+    errors = [line for line in p.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and "did not answer hello" in errors[0] and "Traceback" not in p.stderr
+    assert not run_dir.exists()
