@@ -3,6 +3,7 @@
 defaults:
   - _self_
   - experiment: wholearm_asym_hexagon
+  - override hydra/sweeper: ilcframe   # -m sweeps resume, report and fail loudly (docs/sweeps.md)
 
 experiment_name: ???          # set by the experiment file
 resume: null                  # python -m ilcframe resume=<run_dir> continues a stopped or killed run

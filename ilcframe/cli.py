@@ -4,9 +4,12 @@
     python -m ilcframe -m key=a,b hydra/launcher=joblib   a sweep, one resumable run dir per job
     python -m ilcframe resume=<run_dir> [campaign.n_trials=40 ...]   continue a stopped or killed run
     python -m ilcframe report=<run_dir>               print a run's per-trial metrics
+    python -m ilcframe resume=<sweep_dir> [campaign.n_trials=...]   continue a sweep (re-runs its command)
+    python -m ilcframe report=<sweep_dir>             print a sweep's table: job, overrides, status, trials, metric
 
-A run prints its run directory as the last line of stdout. Exit codes: 0 done/converged, 1 diverged,
-2 bad input (config, run dir, resume mismatch), 3 stopped by a failed trial under fault_policy=stop.
+A run prints its run directory as the last line of stdout; a sweep prints its table, then its sweep directory.
+Exit codes: 0 done/converged, 1 diverged, 2 bad input (config, run dir, resume mismatch), 3 stopped by a failed
+trial under fault_policy=stop, 4 a sweep in which some job failed, diverged, stopped or did not finish.
 Errors are printed as one clear message without a traceback (set ILCFRAME_DEBUG=1 for the traceback).
 """
 
@@ -61,6 +64,8 @@ def hydra_task(cfg) -> int:
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
     multirun = hc.mode == RunMode.MULTIRUN
+    if multirun:
+        return _sweep_job(run_dir, cfg)
     try:
         if cfg.get("resume"):
             raise IlcError("resume=<run_dir> cannot be combined with a sweep (-m); resume each job's run dir")
@@ -82,6 +87,73 @@ def hydra_task(cfg) -> int:
     if not multirun and code:
         sys.exit(code)
     return code
+
+
+def _sweep_job(run_dir: Path, cfg):
+    """One job of a -m sweep: start or continue its run dir; the outcome dict goes back to the sweeper."""
+    from ilcframe.runner.sweep_job import run_job
+
+    if cfg.get("resume"):
+        return {"status": "failed", "code": 2, "message": "resume=<dir> cannot be combined with -m; "
+                "use python -m ilcframe resume=<sweep_dir> to continue a sweep"}
+    return run_job(run_dir, cfg)
+
+
+def _is_sweep_dir(path: str) -> bool:
+    from ilcframe.recording.sweep import MANIFEST
+
+    return (Path(path) / MANIFEST).is_file() or (Path(path) / "multirun.yaml").is_file()
+
+
+def resume_sweep(sweep_dir: str, overrides: list[str]) -> int:
+    """Re-run the sweep's saved command with the same sweep dir; only resumable keys may be given."""
+    from ilcframe.config.campaign import RESUMABLE_KEYS
+    from ilcframe.runner.sweep_manifest import saved_argv
+
+    try:
+        argv = saved_argv(Path(sweep_dir))
+    except IlcError as e:
+        _fail(str(e))
+    if argv is None:
+        _fail(f"resume: {sweep_dir} has no sweep.json (a sweep run before ilcframe wrote manifests); re-run its "
+              f"command with hydra.sweep.dir={sweep_dir}")
+    keys = [o.split("=", 1)[0] for o in overrides]
+    bad = [o for o, k in zip(overrides, keys, strict=True) if "=" not in o or k not in RESUMABLE_KEYS]
+    if bad:
+        _fail(f"resume of a sweep accepts only {', '.join(RESUMABLE_KEYS)}, got {' '.join(bad)}; start a new sweep "
+              "for other changes")
+    kept = [a for a in argv if a.split("=", 1)[0] not in (*keys, "hydra.sweep.dir")]
+    return main(["-m", *kept, f"hydra.sweep.dir={Path(sweep_dir).resolve()}", *overrides])
+
+
+def report_sweep(sweep_dir: str) -> int:
+    from ilcframe.recording.sweep import format_jobs, load_sweep
+
+    try:
+        sweep = load_sweep(sweep_dir, verify_digests=False)
+    except IlcError as e:
+        _fail(str(e))
+    print(format_jobs(sweep.jobs))
+    return 0
+
+
+def _sweep_exit() -> int:
+    """After Hydra returns from a -m run: print the sweep's table and sweep dir, exit non-zero if a job did not
+    succeed (4) or the sweep was refused (2)."""
+    from ilcframe.runner import sweep_report
+
+    outcome = sweep_report.LAST
+    if outcome is None:
+        return 0
+    if outcome.error:
+        _fail(outcome.error, outcome.code)
+    print(outcome.table)
+    print(outcome.sweep_dir.resolve())
+    if outcome.code:
+        print(f"error: {len(outcome.bad)} sweep job(s) did not succeed: " + "; ".join(outcome.bad)
+              + f" (table above; {outcome.sweep_dir / 'sweep.json'})", file=sys.stderr)
+        sys.exit(outcome.code)
+    return 0
 
 
 def resume(run_dir: str, overrides: list[str]) -> int:
@@ -118,8 +190,12 @@ def main(argv: list[str] | None = None) -> int:
     special = {a.split("=", 1)[0]: a.split("=", 1)[1] for a in argv if a.startswith(("resume=", "report="))}
     rest = [a for a in argv if not a.startswith(("resume=", "report="))]
     if "resume" in special and special["resume"] not in ("", "null"):
+        if _is_sweep_dir(special["resume"]):
+            return resume_sweep(special["resume"], rest)
         return resume(special["resume"], rest)
     if "report" in special:
+        if _is_sweep_dir(special["report"]):
+            return report_sweep(special["report"])
         return report(special["report"])
 
     import hydra
@@ -141,4 +217,4 @@ def main(argv: list[str] | None = None) -> int:
         if e.code == 1 and not _TASK_STARTED:
             sys.exit(2)
         raise
-    return 0
+    return _sweep_exit()

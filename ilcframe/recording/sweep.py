@@ -1,6 +1,9 @@
-"""Loading a Hydra multirun (sweep) directory: every job's per-trial metrics joined with its overrides.
+"""Loading a Hydra multirun (sweep) directory: every job's per-trial metrics joined with its overrides, and the
+one-row-per-job table (job, overrides, status, trials done, primary metric first -> last).
 
     <sweep_dir>/multirun.yaml
+               sweep.json  the manifest ilcframe's sweepers write (jobs, overrides, run dir, status); see
+                           ilcframe.runner.sweep_manifest. Jobs that never wrote a run dir are known only there.
                0/ .hydra/overrides.yaml  ("- learner.kLP=0.2", ...), run.json, ledger.jsonl, logs/ ...
                1/ ...
 
@@ -13,12 +16,15 @@ A job that cannot be loaded (no ledger, bad run.json, unparsable overrides) is r
 
 from __future__ import annotations
 
+import json
 import logging
+import math
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import pandas as pd
+import yaml
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 
@@ -37,10 +43,14 @@ class Sweep:
     runs:      job name -> its :class:`Run` (only jobs that loaded).
     overrides: job name -> {override key: value}.
     problems:  job name -> why it was left out.
+    jobs:      one row per job, indexed by job: overrides (text), status, n_done, n_trials, primary metric name,
+               first, last (the primary metric at the first and last committed trial), message. Built from the
+               run dirs, and from sweep.json for jobs that have none (a job refused before it started).
     """
 
     path: Path
     metrics: pd.DataFrame
+    jobs: pd.DataFrame = field(default_factory=pd.DataFrame)
     runs: dict[str, Run] = field(default_factory=dict)
     overrides: dict[str, dict[str, Any]] = field(default_factory=dict)
     problems: dict[str, str] = field(default_factory=dict)
@@ -58,7 +68,8 @@ def load_sweep(sweep_dir: str | Path, *, verify_digests: bool = True) -> Sweep:
         (d for d in path.iterdir() if d.is_dir() and ((d / RUN_JSON).is_file() or (d / ".hydra").is_dir())),
         key=_job_order,
     )
-    if not jobs:
+    manifest = read_manifest(path)
+    if not jobs and not manifest:
         raise RunDirError(
             f"{path} holds no job directories (sub-directories with run.json or .hydra/); "
             "for a single run use load_run"
@@ -92,7 +103,127 @@ def load_sweep(sweep_dir: str | Path, *, verify_digests: bool = True) -> Sweep:
     else:
         table = pd.DataFrame(index=pd.MultiIndex.from_arrays([[], []], names=["job", "k"]))
     sweep.metrics = table
+    sweep.jobs = jobs_frame(path, manifest)
     return sweep
+
+
+MANIFEST = "sweep.json"
+#: run statuses of a job that has nothing left to do with its config unchanged
+FINISHED = ("done", "converged", "diverged", "stopped")
+#: the statuses after which a sweep counts as successful
+SUCCEEDED = ("done", "converged")
+JOB_COLUMNS = ["overrides", "status", "n_done", "n_trials", "metric", "first", "last", "message"]
+
+
+def read_manifest(sweep_dir: str | Path) -> dict[str, Any] | None:
+    """The sweep's manifest (sweep.json) as a dict, or None if it has none; RunDirError if it is unreadable."""
+    p = Path(sweep_dir) / MANIFEST
+    if not p.is_file():
+        return None
+    try:
+        data = json.loads(p.read_text())
+    except (OSError, ValueError) as exc:
+        raise RunDirError(f"{p} is not readable JSON ({exc}); it is rebuilt by re-running the sweep") from exc
+    if not isinstance(data, dict) or not isinstance(data.get("jobs"), list):
+        raise RunDirError(f"{p} is not an ilcframe sweep manifest (no 'jobs' list)")
+    return data
+
+
+def job_state(run_dir: str | Path) -> dict[str, Any]:
+    """What a job's run dir says: status, n_done, n_trials, metric (the primary), first, last.
+
+    status is run.json's (done / converged / diverged / stopped), ``incomplete`` for a run whose run.json still says
+    running (killed, or running now), ``pending`` for a job dir without a run.
+    """
+    run_dir = Path(run_dir)
+    state: dict[str, Any] = {"status": "pending", "n_done": 0, "n_trials": None, "metric": None,
+                             "first": math.nan, "last": math.nan}
+    if not (run_dir / RUN_JSON).is_file():
+        return state
+    try:
+        run = load_run(run_dir, verify_digests=False)
+    except IlcError as exc:
+        info = _try_json(run_dir / RUN_JSON)
+        state.update(status="incomplete" if info.get("status") == "running" else info.get("status", "broken"),
+                     n_trials=info.get("n_trials"), message=str(exc))
+        return state
+    status = run.info.get("status", "broken")
+    metric = run.info.get("primary_metric") or next(iter((run.summary or {}).get("metrics", {})), None)
+    ok = run.metrics[run.metrics["status"] == "ok"] if "status" in run.metrics else run.metrics
+    state.update(status="incomplete" if status == "running" else status, n_done=len(run.metrics),
+                 n_trials=run.info.get("n_trials"), metric=metric)
+    if metric in ok and len(ok):
+        state.update(first=float(ok[metric].iloc[0]), last=float(ok[metric].iloc[-1]))
+    return state
+
+
+def jobs_frame(sweep_dir: str | Path, manifest: dict[str, Any] | None = None) -> pd.DataFrame:
+    """One row per job of the sweep (see :attr:`Sweep.jobs`); the run dirs win over the manifest's copy."""
+    path = Path(sweep_dir)
+    manifest = read_manifest(path) if manifest is None else manifest
+    rows: dict[str, dict[str, Any]] = {}
+    dirs: dict[str, Path] = {}
+    for job in (manifest or {}).get("jobs", []):
+        name = str(job["job"])
+        rows[name] = {c: job.get(c) for c in JOB_COLUMNS} | {"overrides": " ".join(job.get("overrides", []))}
+        dirs[name] = path / job.get("run_dir", name)
+    for d in path.iterdir():
+        if d.is_dir() and d.name not in rows and ((d / RUN_JSON).is_file() or (d / ".hydra").is_dir()):
+            rows[d.name] = {"overrides": " ".join(_read_overrides(d)), "status": "pending", "message": None}
+            dirs[d.name] = d
+    for name, row in rows.items():
+        if (dirs[name] / RUN_JSON).is_file():  # the run dir is the truth; the manifest may be older
+            row.update(job_state(dirs[name]))
+    frame = pd.DataFrame.from_dict(rows, orient="index", columns=JOB_COLUMNS)
+    frame = frame.loc[sorted(frame.index, key=lambda j: _job_order(Path(j)))]
+    frame.index.name = "job"
+    return frame
+
+
+def format_jobs(jobs: pd.DataFrame) -> str:
+    """The sweep table as text: job, overrides, status, trials done, primary metric first -> last.
+
+    Overrides shared by every job are printed once above the table, so each row shows what it sweeps."""
+    tokens = [str(o).split() for o in jobs["overrides"]]
+    common = [t for t in tokens[0] if all(t in other for other in tokens)] if len(tokens) > 1 else []
+    lines = []
+    for (job, r), own in zip(jobs.iterrows(), tokens, strict=True):
+        r = r.copy()
+        r["overrides"] = " ".join(t for t in own if t not in common)
+        n_trials = "?" if r["n_trials"] is None or pd.isna(r["n_trials"]) else int(r["n_trials"])
+        first, last = _num(r["first"]), _num(r["last"])
+        metric = f"{r['metric']}: {first} -> {last}" if isinstance(r["metric"], str) else "-"
+        line = [str(job), r["overrides"] or "(none)", str(r["status"]), f"{int(r['n_done'] or 0)}/{n_trials}", metric]
+        if isinstance(r["message"], str) and r["status"] not in SUCCEEDED:
+            line.append(r["message"].splitlines()[0][:160])
+        lines.append(line)
+    header = ["job", "overrides", "status", "trials", "primary metric first -> last", "note"]
+    widths = [max(len(x[i]) for x in [header, *lines] if i < len(x)) for i in range(len(header))]
+    out = [f"every job: {' '.join(common)}"] if common else []
+    out += ["  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)).rstrip()]
+    out += ["  ".join(c.ljust(w) for c, w in zip(line, widths, strict=False)).rstrip() for line in lines]
+    return "\n".join(out)
+
+
+def _num(x: Any) -> str:
+    return "nan" if x is None or not math.isfinite(float(x)) else f"{float(x):.4g}"
+
+
+def _try_json(p: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(p.read_text())
+    except (OSError, ValueError):
+        return {}
+    return data if isinstance(data, dict) else {}
+
+
+def _read_overrides(job_dir: Path) -> list[str]:
+    p = job_dir / ".hydra" / "overrides.yaml"
+    try:
+        lines = yaml.safe_load(p.read_text()) if p.is_file() else []
+    except (OSError, yaml.YAMLError):
+        return []
+    return [str(x) for x in lines or []]
 
 
 def parse_overrides(lines: list[str], where: Path | str = "overrides") -> dict[str, Any]:

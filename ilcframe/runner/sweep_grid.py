@@ -1,0 +1,66 @@
+"""The grid sweeper of ``-m`` runs (``hydra/sweeper=ilcframe``, the default): Hydra's basic sweeper, made resumable.
+
+Same grid as Hydra's basic sweeper (``key=a,b`` products, ``hydra.sweeper.params``, ``max_batch_size``) with the
+same job numbers, but before launching it looks at each job's run dir (:mod:`ilcframe.runner.sweep_jobs`):
+finished jobs are skipped, killed or extended ones launched again (they continue from their ledger), jobs of
+another experiment refuse the whole sweep. It writes ``sweep.json`` (:mod:`ilcframe.runner.sweep_manifest`)
+before launching and after every batch, and ``sweep.png`` at the end; the outcome goes to the CLI through
+:data:`ilcframe.runner.sweep_report.LAST`. Works with any launcher (basic, joblib, submitit).
+"""
+
+from __future__ import annotations
+
+import logging
+from pathlib import Path
+from typing import Any
+
+from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
+from hydra.core.override_parser.overrides_parser import OverridesParser
+from omegaconf import OmegaConf
+
+from ilcframe.errors import IlcError
+from ilcframe.runner import sweep_jobs, sweep_report
+from ilcframe.runner.sweep_manifest import write_manifest
+
+log = logging.getLogger(__name__)
+
+
+def sweep_argv(config) -> list[str]:
+    """The command line that makes this sweep again: hydra's overrides, then the task's."""
+    return [*config.hydra.overrides.hydra, *config.hydra.overrides.task]
+
+
+class ResumableSweeper(BasicSweeper):
+    def sweep(self, arguments: list[str]) -> Any:
+        assert self.config is not None and self.launcher is not None and self.hydra_context is not None
+        sweep_report.LAST = None
+        sweep_dir = Path(str(self.config.hydra.sweep.dir))
+        argv = sweep_argv(self.config)
+        parser = OverridesParser.create(config_loader=self.hydra_context.config_loader)
+        overrides = parser.parse_overrides([*self._parse_config(), *arguments])
+        batches = self.split_arguments(overrides, self.max_batch_size)
+        sweep_dir.mkdir(parents=True, exist_ok=True)
+        OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
+        jobs: list = []
+        todo: list = []
+        try:
+            first = 0
+            for batch in batches:  # plan everything first: a refused resume launches nothing
+                b_jobs, b_todo = sweep_jobs.plan(self.hydra_context, self.config, batch, first)
+                jobs += b_jobs
+                todo.append(b_todo)
+                first += len(batch)
+        except IlcError as e:
+            sweep_report.refused(sweep_dir, str(e))
+            return []
+        skipped = len(jobs) - sum(map(len, todo))
+        log.info("sweep %s: %d jobs, %d to launch, %d finished (skipped)", sweep_dir, len(jobs),
+                 len(jobs) - skipped, skipped)
+        write_manifest(sweep_dir, "grid", argv, jobs)
+        returns = []
+        for b_todo in todo:
+            if b_todo:
+                returns.append(sweep_jobs.launch(self.launcher, b_todo))
+                write_manifest(sweep_dir, "grid", argv, jobs)
+        sweep_report.finish(sweep_dir)
+        return returns
