@@ -1,7 +1,10 @@
-"""ilcframe's Hydra sweepers, where Hydra looks for plugins (the ``hydra_plugins`` namespace package).
+"""ilcframe's Hydra sweeper, where Hydra looks for plugins (the ``hydra_plugins`` namespace package).
 
-Thin shells: Hydra imports every module here at start-up, so the work (and optuna) is imported only when a sweeper
-is built. The sweepers themselves are ``ilcframe.runner.sweep_grid`` and ``ilcframe.runner.sweep_study``.
+A thin shell: Hydra imports every module here at start-up, so the work (and optuna) is imported only when the
+sweeper is built. ``hydra.sweeper.study: null`` gives the resumable grid (``ilcframe.runner.sweep_grid``); a
+``study`` section gives a resumable Optuna tuning study (``ilcframe.runner.sweep_study``). One sweeper for both,
+so an experiment file can turn a sweep into a study by setting values alone (no defaults-list override, which the
+top-level config's sweeper choice would win over).
 """
 
 from __future__ import annotations
@@ -11,29 +14,19 @@ from typing import Any
 from hydra.plugins.sweeper import Sweeper
 
 
-class _Shell(Sweeper):
-    _impl_path: str
+class IlcframeSweeper(Sweeper):
+    def __init__(self, max_batch_size: int | None = None, params: Any = None, study: Any = None) -> None:
+        if study is None:
+            from ilcframe.runner.sweep_grid import ResumableSweeper
 
-    def __init__(self, **kwargs: Any) -> None:
-        import importlib
+            self.impl: Any = ResumableSweeper(max_batch_size=max_batch_size, params=params)
+        else:
+            from ilcframe.runner.sweep_study import StudySweeper
 
-        module, name = self._impl_path.rsplit(":", 1)
-        self.impl = getattr(importlib.import_module(module), name)(**kwargs)
+            self.impl = StudySweeper(params=params, **study)
 
     def setup(self, *, hydra_context, task_function, config) -> None:
         self.impl.setup(hydra_context=hydra_context, task_function=task_function, config=config)
 
     def sweep(self, arguments: list[str]) -> Any:
         return self.impl.sweep(arguments)
-
-
-class ResumableGridSweeper(_Shell):
-    """hydra/sweeper=ilcframe: the grid of ``key=a,b`` overrides, resumable (ilcframe.runner.sweep_grid)."""
-
-    _impl_path = "ilcframe.runner.sweep_grid:ResumableSweeper"
-
-
-class ResumableStudySweeper(_Shell):
-    """hydra/sweeper=study: an Optuna study stored in SQLite, resumable (ilcframe.runner.sweep_study)."""
-
-    _impl_path = "ilcframe.runner.sweep_study:StudySweeper"
