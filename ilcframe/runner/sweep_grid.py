@@ -19,7 +19,9 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
 from ilcframe.errors import IlcError
+from ilcframe.recording.sweep import read_manifest
 from ilcframe.runner import sweep_jobs, sweep_report
+from ilcframe.runner.sweep_fingerprint import fingerprint
 from ilcframe.runner.sweep_manifest import write_manifest
 
 log = logging.getLogger(__name__)
@@ -43,10 +45,13 @@ class ResumableSweeper(BasicSweeper):
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
         jobs: list = []
         todo: list = []
+        fp = fingerprint(self.hydra_context)
         try:
+            previous = read_manifest(sweep_dir)
+            unchanged = previous is not None and previous.get("fingerprint") == fp
             first = 0
             for batch in batches:  # plan everything first: a refused resume launches nothing
-                b_jobs, b_todo = sweep_jobs.plan(self.hydra_context, self.config, batch, first)
+                b_jobs, b_todo = sweep_jobs.plan(self.hydra_context, self.config, batch, first, unchanged)
                 jobs += b_jobs
                 todo.append(b_todo)
                 first += len(batch)
@@ -56,11 +61,12 @@ class ResumableSweeper(BasicSweeper):
         skipped = len(jobs) - sum(map(len, todo))
         log.info("sweep %s: %d jobs, %d to launch, %d finished (skipped)", sweep_dir, len(jobs),
                  len(jobs) - skipped, skipped)
-        write_manifest(sweep_dir, "grid", argv, jobs)
+        write_manifest(sweep_dir, "grid", argv, jobs, fingerprint=fp)
         returns = []
         for b_todo in todo:
             if b_todo:
                 returns.append(sweep_jobs.launch(self.launcher, b_todo))
-                write_manifest(sweep_dir, "grid", argv, jobs)
-        sweep_report.finish(sweep_dir)
+                write_manifest(sweep_dir, "grid", argv, jobs, fingerprint=fp)
+        # nothing ran: the figure on disk is current
+        sweep_report.finish(sweep_dir, plot=bool(returns) or not (sweep_dir / "sweep.png").is_file())
         return returns

@@ -34,6 +34,13 @@ from ilcframe.runner.sweep_manifest import Job
 log = logging.getLogger(__name__)
 
 
+def job_dir(hydra_context, config: DictConfig, overrides: Sequence[str], num: int) -> Path:
+    """The job's run dir; composes the job's config only if ``hydra.sweep.subdir`` is not Hydra's default."""
+    if OmegaConf.to_container(config.hydra.sweep, resolve=False).get("subdir") == "${hydra.job.num}":
+        return Path(str(config.hydra.sweep.dir)) / str(num)
+    return compose_job(hydra_context, config, overrides, num)[0].run_dir
+
+
 def compose_job(hydra_context, config: DictConfig, overrides: Sequence[str], num: int) -> tuple[Job, DictConfig]:
     """The job's config as its launcher will see it, and the :class:`Job` (number, overrides, run dir)."""
     cfg = hydra_context.config_loader.load_sweep_config(config, list(overrides))
@@ -74,14 +81,33 @@ def task_container(cfg: DictConfig) -> dict[str, Any] | None:
         return None
 
 
+def unchanged_and_finished(job: Job) -> bool:
+    """The fast path of a re-run: the job's run finished under exactly these overrides (the caller has checked
+    that no config file or schema changed since; see :func:`ilcframe.runner.sweep_fingerprint.fingerprint`)."""
+    from ilcframe.runner.sweep_manifest import saved_overrides
+
+    saved = saved_overrides(job.run_dir)
+    if saved is None or sorted(saved) != sorted(job.overrides):
+        return False
+    return (job.run_dir / rundir.RUN_JSON).is_file() and job.refresh()["status"] in FINISHED
+
+
 def plan(hydra_context, config: DictConfig, batches: Sequence[Sequence[str]], first_num: int = 0,
-         ) -> tuple[list[Job], list[Job]]:
+         configs_unchanged: bool = False) -> tuple[list[Job], list[Job]]:
     """All jobs of ``batches`` numbered from ``first_num``, and those of them to launch.
 
+    ``configs_unchanged``: no config file or schema changed since the sweep's last manifest, so a finished job
+    re-run with its saved overrides is skipped without composing its config (composition costs ~0.1-0.5 s a job).
     Raises ResumeMismatchError naming every job whose run dir holds another experiment."""
     jobs, todo, refused = [], [], []
     for i, overrides in enumerate(batches):
-        job, cfg = compose_job(hydra_context, config, overrides, first_num + i)
+        num = first_num + i
+        if configs_unchanged:
+            job = Job(num=num, overrides=list(overrides), run_dir=job_dir(hydra_context, config, overrides, num))
+            if unchanged_and_finished(job):
+                jobs.append(job)
+                continue
+        job, cfg = compose_job(hydra_context, config, overrides, num)
         jobs.append(job)
         try:
             if needs_launch(job, cfg):
@@ -120,6 +146,7 @@ def launch(launcher, jobs: Sequence[Job]) -> dict[int, Any]:
             else:
                 out[job.num] = ret._return_value  # the exception the job raised
             job.message = outcome_message(out[job.num])
+            job.state = {}  # read again from its run dir
     return out
 
 

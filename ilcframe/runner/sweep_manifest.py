@@ -20,6 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+import yaml
+
 from ilcframe.recording.sweep import MANIFEST, job_state, read_manifest
 from ilcframe.runner.atomic import write_json_atomic
 
@@ -38,8 +40,11 @@ class Job:
     def name(self) -> str:
         return self.run_dir.name
 
-    def refresh(self) -> dict[str, Any]:
-        """Re-read the job's run dir; a job without a run keeps its failure message (status failed)."""
+    def refresh(self, *, cached: bool = False) -> dict[str, Any]:
+        """Re-read the job's run dir (``cached``: only if not read since its last launch); a job without a run keeps
+        its failure message (status failed)."""
+        if cached and self.state:
+            return self.state
         self.state = job_state(self.run_dir)
         if self.state["status"] == "pending" and self.message:
             self.state["status"] = "failed"
@@ -47,10 +52,10 @@ class Job:
 
 
 def write_manifest(sweep_dir: Path, sweeper: str, argv: list[str], jobs: list[Job], **extra: Any) -> None:
-    """Refresh every job from its run dir and write sweep.json atomically."""
+    """Refresh the jobs launched since they were last read from their run dirs, and write sweep.json atomically."""
     records = []
     for job in sorted(jobs, key=lambda j: j.num):
-        state = job.refresh()
+        state = job.refresh(cached=True)
         try:
             rel = str(job.run_dir.relative_to(sweep_dir))
         except ValueError:  # a subdir pattern pointing outside the sweep dir
@@ -61,6 +66,15 @@ def write_manifest(sweep_dir: Path, sweeper: str, argv: list[str], jobs: list[Jo
     sweep_dir.mkdir(parents=True, exist_ok=True)
     write_json_atomic(sweep_dir / MANIFEST, {"version": VERSION, "sweeper": sweeper, "argv": list(argv),
                                              "updated": now, **extra, "jobs": records})
+
+
+def saved_overrides(run_dir: Path) -> list[str] | None:
+    """The overrides Hydra saved for the job's last launch (``.hydra/overrides.yaml``), or None."""
+    p = run_dir / ".hydra" / "overrides.yaml"
+    try:
+        return [str(x) for x in yaml.safe_load(p.read_text()) or []]
+    except (OSError, yaml.YAMLError):
+        return None
 
 
 def saved_argv(sweep_dir: Path) -> list[str] | None:

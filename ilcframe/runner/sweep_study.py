@@ -105,7 +105,8 @@ class StudySweeper:
         todo = []
         for trial in trials:
             overrides = [f"{k}={v}" for k, v in trial.params.items()] + [f"{k}={v}" for k, v in fixed.items()]
-            job, _ = sweep_jobs.compose_job(self.hydra_context, self.config, overrides, trial.number)
+            job = Job(trial.number, overrides,
+                      sweep_jobs.job_dir(self.hydra_context, self.config, overrides, trial.number))
             trial.set_user_attr("overrides", overrides)
             trial.set_user_attr("job_dir", str(job.run_dir.relative_to(sweep_dir)))
             self.jobs[trial.number] = job
