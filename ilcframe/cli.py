@@ -137,6 +137,15 @@ def report_sweep(sweep_dir: str) -> int:
     return 0
 
 
+def _register_sweeper() -> None:
+    """Hydra finds plugins by scanning the hydra_plugins package's directories, which an editable install of
+    ilcframe does not add to; register ilcframe's sweeper by hand so -m works from any install."""
+    from hydra.core.plugins import Plugins
+    from hydra_plugins.ilcframe_sweepers import IlcframeSweeper
+
+    Plugins.instance().register(IlcframeSweeper)
+
+
 def _sweep_exit() -> int:
     """After Hydra returns from a -m run: print the sweep's table and sweep dir, exit non-zero if a job did not
     succeed (4) or the sweep was refused (2)."""
@@ -207,6 +216,7 @@ def main(argv: list[str] | None = None) -> int:
         register_schemas()
     except IlcError as e:
         _fail(str(e))
+    _register_sweeper()
     sys.argv = [sys.argv[0], *argv]
     wrapped = hydra.main(config_path=config_path, config_name="config", version_base="1.3")(hydra_task)
     try:

@@ -21,6 +21,9 @@ class IlcframeSweeper(Sweeper):
 
             self.impl: Any = ResumableSweeper(max_batch_size=max_batch_size, params=params)
         else:
+            import logging
+
+            logging.getLogger("alembic").setLevel(logging.WARNING)  # optuna's import of it logs a line per plugin
             from ilcframe.runner.sweep_study import StudySweeper
 
             self.impl = StudySweeper(params=params, **study)
