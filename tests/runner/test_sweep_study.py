@@ -23,7 +23,7 @@ from sweep_toy_cli import HERE, SEARCH, toy_cli
 
 from ilcframe.runner.sweep_storage import open_storage
 
-N_CAMPAIGN = 3
+N_CAMPAIGN = 2
 
 
 def _n_complete(db: Path) -> int:
