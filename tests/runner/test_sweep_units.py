@@ -1,0 +1,50 @@
+"""Pieces of the sweepers without Hydra: objective reductions, launch groups, the job table, bad objective config."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from ilcframe.errors import ConfigError
+from ilcframe.recording.sweep import format_jobs, jobs_frame
+from ilcframe.runner.sweep_jobs import consecutive_groups
+from ilcframe.runner.sweep_manifest import Job, write_manifest
+from ilcframe.runner.sweep_objective import Objective
+
+
+def test_objective_reductions_match_their_definitions():
+    y, k = np.array([4.0, 2.0, 1.0, 0.5]), np.arange(1.0, 5.0)
+    assert Objective(reduce="last").of_values(y, k) == 0.5
+    assert Objective(reduce="min").of_values(y, k) == 0.5
+    assert Objective(reduce="mean").of_values(y, k) == pytest.approx(7.5 / 4)
+    # trapezoid over unit steps: sum - (first + last) / 2 = 7.5 - 2.25, by hand
+    assert Objective(reduce="auc").of_values(y, k) == pytest.approx(5.25, abs=1e-12)
+    assert Objective(reduce="auc").of_values(y[:1], k[:1]) == 4.0
+
+
+@pytest.mark.parametrize(("section", "key"), [({"reduce": "median"}, "reduce"), ({"diverged": math.inf}, "diverged"),
+                                              ({"metric": "x", "nope": 1}, "nope")])
+def test_a_bad_objective_names_its_key(section, key):
+    with pytest.raises(ConfigError, match=f"hydra.sweeper.objective.{key}"):
+        Objective.from_config(section)
+
+
+def test_jobs_to_launch_are_grouped_into_runs_of_consecutive_numbers():
+    jobs = [Job(n, [], Path(str(n))) for n in (7, 3, 4, 9, 5, 10, 0)]
+    assert [[j.num for j in g] for g in consecutive_groups(jobs)] == [[0], [3, 4, 5], [7], [9, 10]]
+
+
+def test_the_job_table_keeps_a_job_that_failed_before_it_had_a_run_dir(tmp_path):
+    failed = Job(1, ["learner.kLP=-1"], tmp_path / "1", message="config key 'learner.kLP': must be >= 0")
+    pending = Job(0, ["learner.kLP=0.5"], tmp_path / "0")
+    write_manifest(tmp_path, "grid", ["-m", "learner.kLP=0.5,-1"], [failed, pending])
+    manifest = json.loads((tmp_path / "sweep.json").read_text())
+    assert [j["status"] for j in manifest["jobs"]] == ["pending", "failed"]
+    jobs = jobs_frame(tmp_path)
+    assert list(jobs.index) == ["0", "1"] and list(jobs["status"]) == ["pending", "failed"]
+    text = format_jobs(jobs)
+    assert "learner.kLP=-1" in text and "must be >= 0" in text
