@@ -133,32 +133,40 @@ def job_state(run_dir: str | Path) -> dict[str, Any]:
     """What a job's run dir says: status, n_done, n_trials, metric (the primary), first, last.
 
     status is run.json's (done / converged / diverged / stopped), ``incomplete`` for a run whose run.json still says
-    running (killed, or running now), ``pending`` for a job dir without a run.
+    running (killed, or running now), ``pending`` for a job dir without a run. Reads run.json and the ledger's lines
+    only (a torn last line, as a kill leaves it, is not counted): this is called for every job of every sweep.
     """
     run_dir = Path(run_dir)
     state: dict[str, Any] = {"status": "pending", "n_done": 0, "n_trials": None, "metric": None,
                              "first": math.nan, "last": math.nan}
     if not (run_dir / RUN_JSON).is_file():
         return state
+    info = _try_json(run_dir / RUN_JSON)
+    status = info.get("status", "broken")
+    entries = []
     try:
-        run = load_run(run_dir, verify_digests=False)
-    except IlcError as exc:
-        info = _try_json(run_dir / RUN_JSON)
-        state.update(status="incomplete" if info.get("status") == "running" else info.get("status", "broken"),
-                     n_trials=info.get("n_trials"), message=str(exc))
-        return state
-    status = run.info.get("status", "broken")
-    metric = run.info.get("primary_metric") or next(iter((run.summary or {}).get("metrics", {})), None)
-    ok = run.metrics[run.metrics["status"] == "ok"] if "status" in run.metrics else run.metrics
-    state.update(status="incomplete" if status == "running" else status, n_done=len(run.metrics),
-                 n_trials=run.info.get("n_trials"), metric=metric)
-    if metric in ok and len(ok):
-        state.update(first=float(ok[metric].iloc[0]), last=float(ok[metric].iloc[-1]))
+        for line in (run_dir / "ledger.jsonl").read_text().splitlines():
+            try:
+                entries.append(json.loads(line))
+            except ValueError:
+                break
+    except OSError:
+        pass
+    metric = info.get("primary_metric")  # written by the sweep job; a run started alone has none
+    if metric is None and entries:
+        metric = next(iter(entries[0].get("metrics", {})), None)
+    ok = [e["metrics"].get(metric) for e in entries if e.get("status") == "ok" and metric in e.get("metrics", {})]
+    state.update(status="incomplete" if status == "running" else status, n_done=len(entries),
+                 n_trials=info.get("n_trials"), metric=metric)
+    if ok:
+        state.update(first=float(ok[0]), last=float(ok[-1]))
     return state
 
 
-def jobs_frame(sweep_dir: str | Path, manifest: dict[str, Any] | None = None) -> pd.DataFrame:
-    """One row per job of the sweep (see :attr:`Sweep.jobs`); the run dirs win over the manifest's copy."""
+def jobs_frame(sweep_dir: str | Path, manifest: dict[str, Any] | None = None, *, reread: bool = True,
+               ) -> pd.DataFrame:
+    """One row per job of the sweep (see :attr:`Sweep.jobs`); the run dirs win over the manifest's copy
+    (``reread=False``: the manifest was just written from them; trust it)."""
     path = Path(sweep_dir)
     manifest = read_manifest(path) if manifest is None else manifest
     rows: dict[str, dict[str, Any]] = {}
@@ -169,11 +177,13 @@ def jobs_frame(sweep_dir: str | Path, manifest: dict[str, Any] | None = None) ->
         dirs[name] = path / job.get("run_dir", name)
     for d in path.iterdir():
         if d.is_dir() and d.name not in rows and ((d / RUN_JSON).is_file() or (d / ".hydra").is_dir()):
-            rows[d.name] = {"overrides": " ".join(_read_overrides(d)), "status": "pending", "message": None}
+            rows[d.name] = {"overrides": " ".join(_read_overrides(d)), "status": None, "message": None}
             dirs[d.name] = d
     for name, row in rows.items():
-        if (dirs[name] / RUN_JSON).is_file():  # the run dir is the truth; the manifest may be older
-            row.update(job_state(dirs[name]))
+        if (reread or row.get("status") is None) and (dirs[name] / RUN_JSON).is_file():
+            row.update(job_state(dirs[name]))  # the run dir is the truth; the manifest may be older
+        elif row.get("status") is None:
+            row["status"] = "pending"
     frame = pd.DataFrame.from_dict(rows, orient="index", columns=JOB_COLUMNS)
     frame = frame.loc[sorted(frame.index, key=lambda j: _job_order(Path(j)))]
     frame.index.name = "job"

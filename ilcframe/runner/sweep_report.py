@@ -48,9 +48,9 @@ def refused(sweep_dir: Path, error: str) -> SweepOutcome:
 
 
 def finish(sweep_dir: Path, *, plot: bool = True) -> SweepOutcome:
-    """Read every job's state, write sweep.png, and record the outcome (the manifest is written by the caller)."""
+    """Write sweep.png and record the outcome, from the manifest the caller has just written."""
     global LAST
-    jobs = jobs_frame(sweep_dir)
+    jobs = jobs_frame(sweep_dir, reread=False)
     bad = jobs[~jobs["status"].isin(SUCCEEDED)]
     table = format_jobs(jobs)
     if plot:
