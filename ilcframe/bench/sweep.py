@@ -6,9 +6,9 @@ Prints JSON lines, for a grid of ``--jobs`` finger campaigns (short task, ``--tr
   no sweeper, after one untimed warm-up job (imports): the work itself. ``overhead_per_job_s`` =
   (first run - start-up - this) / jobs: what the sweeper, the launcher's per-job set-up and the manifest add.
 - ``startup``: wall time of ``python -m ilcframe --cfg job ...`` (interpreter, imports, schema registration, one
-  composition, no job), median of 3.
+  composition, no job), median of 3, each measured right before one re-run below.
 - ``sweep_rerun_finished``: wall time of re-running the same command once every job is done (target: < 5 s beyond
-  start-up), median of 3, and ``beyond_startup_s``.
+  start-up), median of 3, and ``beyond_startup_s``: the median of (re-run - its start-up) over the pairs.
 
 Options: ``--jobs N`` (default 20), ``--trials K`` (default 1), ``--dir PATH`` (default: a temporary dir).
 """
@@ -56,9 +56,7 @@ def main(argv: list[str]) -> None:
         fixed = [*SHORT, f"campaign.n_trials={args.trials}"]
         cmd = ["-m", *fixed, "learner.kLP=" + ",".join(_gains(args.jobs)), f"hydra.sweep.dir={sweep}"]
 
-        startup = statistics.median(_cli(["--cfg", "job", *fixed]) for _ in range(3))
-        emit("startup", wall_s=round(startup, 3))
-
+        startup = _cli(["--cfg", "job", *fixed])
         first = _cli(cmd)
         emit("sweep_first_run", jobs=args.jobs, trials_per_job=args.trials, wall_s=round(first, 3))
 
@@ -74,7 +72,9 @@ def main(argv: list[str]) -> None:
         emit("jobs_one_by_one", jobs=args.jobs, wall_s=round(alone, 3),
              overhead_per_job_s=round((first - startup - alone) / args.jobs, 3))
 
-        reruns = [_cli(cmd) for _ in range(3)]
-        rerun = statistics.median(reruns)
-        emit("sweep_rerun_finished", jobs=args.jobs, wall_s=round(rerun, 3), runs_s=[round(x, 3) for x in reruns],
-             beyond_startup_s=round(rerun - startup, 3), target_beyond_startup_s=5.0)
+        # start-up and re-run in pairs, back to back: on a shared machine the load drifts between minutes
+        pairs = [(_cli(["--cfg", "job", *fixed]), _cli(cmd)) for _ in range(3)]
+        emit("startup", wall_s=round(statistics.median(p[0] for p in pairs), 3), runs_s=[round(p[0], 3) for p in pairs])
+        emit("sweep_rerun_finished", jobs=args.jobs, wall_s=round(statistics.median(p[1] for p in pairs), 3),
+             runs_s=[round(p[1], 3) for p in pairs],
+             beyond_startup_s=round(statistics.median(p[1] - p[0] for p in pairs), 3), target_beyond_startup_s=5.0)
