@@ -48,3 +48,19 @@ def test_the_job_table_keeps_a_job_that_failed_before_it_had_a_run_dir(tmp_path)
     assert list(jobs.index) == ["0", "1"] and list(jobs["status"]) == ["pending", "failed"]
     text = format_jobs(jobs)
     assert "learner.kLP=-1" in text and "must be >= 0" in text
+
+
+def test_tune_finger_composes_into_a_study_of_the_three_learning_parameters():
+    from hydra.utils import instantiate
+
+    from ilcframe.config.store import compose_config
+    from ilcframe.runner.sweep_study import StudySweeper
+
+    cfg = compose_config("config", ["experiment=tune_finger"], return_hydra_config=True)
+    sweeper = cfg.hydra.sweeper
+    assert sweeper._target_ == "hydra_plugins.ilcframe_sweepers.IlcframeSweeper" and cfg.experiment_name == "finger"
+    assert set(sweeper.params) == {"learner.kLP", "learner.kLD", "learner.q_filter.cutoff_hz"}
+    study = instantiate(sweeper.study)  # the sampler becomes an optuna sampler, as when Hydra builds the sweeper
+    built = StudySweeper(params=sweeper.params, **study)
+    assert built.n_trials == 20 and built.objective == Objective(metric=None, reduce="auc", diverged=None)
+    assert type(built.sampler).__name__ == "TPESampler"
