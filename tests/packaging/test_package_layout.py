@@ -16,7 +16,11 @@ PYPROJECT = tomllib.loads((ROOT / "pyproject.toml").read_text())
 
 def test_every_package_directory_is_listed():
     listed = set(PYPROJECT["tool"]["setuptools"]["packages"])
-    found = {".".join(p.parent.relative_to(ROOT).parts) for p in (ROOT / "ilcframe").rglob("__init__.py")}
+    mapped = {path: name for name, path in PYPROJECT["tool"]["setuptools"]["package-dir"].items()}
+    found = set()
+    for init in (ROOT / "ilcframe").rglob("__init__.py"):
+        rel = init.parent.relative_to(ROOT).as_posix()
+        found.add(mapped.get(rel, rel.replace("/", ".")))
     assert found | {"ilcframe.conf"} == listed
 
 
