@@ -141,7 +141,6 @@ def _register_sweeper() -> None:
     """Hydra finds plugins by scanning the hydra_plugins package's directories, which an editable install of
     ilcframe does not add to; register ilcframe's sweeper by hand so -m works from any install."""
     from hydra.core.plugins import Plugins
-
     from hydra_plugins.ilcframe_sweepers import IlcframeSweeper
 
     Plugins.instance().register(IlcframeSweeper)
