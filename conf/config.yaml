@@ -14,6 +14,7 @@ campaign:
   divergence_factor: 10.0     # diverged when the primary metric > factor x trial 1's (or NaN/inf)
   fault_policy: continue      # continue | stop, after a failed trial (object dropped, ...)
   progress: true
+  strict_code: false          # resume: refuse (true) or warn (false) when the code differs from the run's
 
 hydra:
   run:

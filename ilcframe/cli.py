@@ -79,6 +79,12 @@ def hydra_task(cfg) -> int:
             log.error("%s", e)
             return 1
         _fail(str(e), 1)
+    except IlcError as e:  # an error met during the trials (the run dir keeps every committed trial)
+        print(run_dir.resolve())
+        if multirun:
+            log.error("%s", e)
+            return 2
+        _fail(str(e))
     if not multirun and code:
         sys.exit(code)
     return code
@@ -102,14 +108,23 @@ def resume(run_dir: str, overrides: list[str]) -> int:
 
 
 def report(run_dir: str) -> int:
+    """Print a run's per-trial metrics; a damaged ledger line or trial log is listed, and the rest still shown."""
     from ilcframe.recording import load_run
 
     try:
-        run = load_run(run_dir)
+        run = load_run(run_dir, strict=False)
+        bad_logs = run.check_logs()
     except IlcError as e:
         _fail(str(e))
     print(f"{run_dir}: experiment {run.info.get('experiment')}, status {run.info.get('status')}")
     print(run.metrics.to_string())
+    for where, why in run.unreadable.items():
+        print(f"unreadable: {where}: {why}")
+    for k, why in bad_logs.items():
+        print(f"unreadable: trial {k} log: {why}")
+    for problem in run.problems:
+        if problem not in run.unreadable.values():
+            print(f"warning: {problem}", file=sys.stderr)
     return 0
 
 

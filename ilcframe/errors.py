@@ -60,3 +60,18 @@ class RunDirError(IlcError):
 
 class CorruptTrialError(IlcError):
     """A trial log file is truncated or corrupt; the message names the file."""
+
+
+class ContractError(IlcError):
+    """An experiment or learner broke the contract of :mod:`ilcframe.experiment` (a declared metric missing from a
+    record, a memory with other keys, shapes or dtypes than the learner's ``initial()``): a bug in that experiment."""
+
+
+class DamagedFileError(IlcError, ValueError):
+    """A file ilcframe reads (plan, camera, markers, image, run-dir file) is truncated, holds flipped bytes, the
+    wrong JSON/YAML types, misses keys or has arrays of the wrong shape or dtype; the message names the file and
+    what is damaged."""
+
+
+class MissingFileError(IlcError, FileNotFoundError):
+    """A file a config or command names does not exist; the message says how to make or find one."""

@@ -9,6 +9,8 @@ Keys (all validated; a bad one raises ConfigError naming ``campaign.<key>``):
 - ``fault_policy``      what a failed trial (object dropped, ...) does: ``continue`` from the last good memory,
                         or ``stop`` the campaign.
 - ``progress``          show a progress bar on stderr.
+- ``strict_code``       on resume, refuse to continue under other code than the run was made with (another
+                        ilcframe version or source digest, recorded in run.json); false: warn, naming what differs.
 """
 
 from __future__ import annotations
@@ -28,8 +30,12 @@ class CampaignConfig:
     divergence_factor: float = 10.0
     fault_policy: str = "continue"
     progress: bool = True
+    strict_code: bool = False
 
     def __post_init__(self) -> None:
+        for name in ("n_trials", "seed"):
+            value = getattr(self, name)
+            check(isinstance(value, int) and not isinstance(value, bool), name, f"must be an integer, got {value!r}")
         check(self.n_trials >= 1, "n_trials", f"must be a positive integer, got {self.n_trials}", ">= 1")
         check(self.seed >= 0, "seed", f"must be a non-negative integer, got {self.seed}", ">= 0")
         check(self.tol is None or self.tol >= 0, "tol", f"must be >= 0 or null, got {self.tol}")
@@ -48,4 +54,4 @@ class CampaignConfig:
 
 #: keys that may change on resume without making the stored memory meaningless
 RESUMABLE_KEYS = ("campaign.n_trials", "campaign.tol", "campaign.divergence_factor", "campaign.progress",
-                  "campaign.fault_policy")
+                  "campaign.fault_policy", "campaign.strict_code")

@@ -108,7 +108,7 @@ def compose_config(config_name: str | None = "config", overrides: Sequence[str] 
     try:
         with _hydra():
             return compose(config_name=config_name, overrides=overrides, return_hydra_config=return_hydra_config)
-    except HydraException as e:
+    except (HydraException, ValueError, TypeError) as e:  # Hydra raises the last two on a group set to a non-name
         raise ConfigError("overrides", str(e).splitlines()[0], "python -m ilcframe --help") from None
 
 

@@ -10,6 +10,12 @@
 ledger's last line truncated: it is ignored with a warning (logged and kept in ``Run.problems``); any other
 bad line is a RunDirError. Trial logs are read lazily; a bad one raises CorruptTrialError naming the file and
 leaves the other trials loadable.
+
+``load_run(path, strict=False)`` (what ``python -m ilcframe report=`` uses) loads a damaged run as far as it can:
+a damaged ledger line (not JSON, wrong JSON types, a metric that is no number), an unreadable
+``.hydra/config.yaml`` or ``summary.json`` of the wrong JSON type become entries of ``Run.problems`` and
+``Run.unreadable`` (ledger line or trial -> what is wrong) instead of errors, and the rest is shown.
+:meth:`Run.check_logs` says which trials' logs are missing, changed or corrupt.
 """
 
 from __future__ import annotations
@@ -59,6 +65,7 @@ class Run:
     info:      run.json.   summary: summary.json, or None while the run has none.
     config:    .hydra/config.yaml as a dict, or None.   overrides: .hydra/overrides.yaml lines.
     problems:  warnings met while loading (e.g. a truncated last ledger line).
+    unreadable: with ``strict=False``, "line N" or "trial k" -> why that ledger line or trial could not be read.
     """
 
     path: Path
@@ -70,6 +77,7 @@ class Run:
     overrides: list[str] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
     verify_digests: bool = True
+    unreadable: dict[str, str] = field(default_factory=dict)
 
     @property
     def ks(self) -> list[int]:
@@ -129,6 +137,19 @@ class Run:
                 self._warn(f"trial {k} skipped: {exc}")
         return out
 
+    def check_logs(self) -> dict[int, str]:
+        """k -> what is wrong with trial k's log (missing, changed since the ledger recorded it, corrupt), for every
+        trial of the ledger that has a log; a trial not listed here reads back whole."""
+        bad: dict[int, str] = {}
+        for k in self.ks:
+            if not self.ledger[k].get("log"):
+                continue
+            try:
+                self.trial(k)
+            except (CorruptTrialError, TrialNotFoundError) as exc:
+                bad[k] = str(exc).splitlines()[0]
+        return bad
+
     def _entry(self, k: int) -> dict[str, Any]:
         if k not in self.ledger:
             have = f"{self.ks[0]}..{self.ks[-1]}" if self.ledger else "none"
@@ -146,10 +167,12 @@ class Run:
         self.problems.append(message)
 
 
-def load_run(run_dir: str | Path, *, verify_digests: bool = True) -> Run:
+def load_run(run_dir: str | Path, *, verify_digests: bool = True, strict: bool = True) -> Run:
     """Load the run directory ``run_dir`` (no trial log is read until asked for).
 
-    Raises RunDirError if the directory, its run.json or its ledger.jsonl is missing or unreadable.
+    Raises RunDirError if the directory, its run.json or its ledger.jsonl is missing or unreadable; with
+    ``strict`` (the default) also for a damaged ledger line or Hydra config, which ``strict=False`` reports in
+    ``Run.problems`` / ``Run.unreadable`` instead, loading the rest.
     """
     path = Path(run_dir)
     if not path.is_dir():
@@ -167,18 +190,31 @@ def load_run(run_dir: str | Path, *, verify_digests: bool = True) -> Run:
             f"run {path} has no {LEDGER}: no trial has finished (status {info.get('status')!r})"
         )
     problems: list[str] = []
-    ledger = _read_ledger(path / LEDGER, problems)
+    unreadable: dict[str, str] = {}
+    ledger = _read_ledger(path / LEDGER, problems, None if strict else unreadable)
     summary = _read_json(path / SUMMARY_JSON, required=False, problems=problems)
+    if summary is not None and not isinstance(summary, dict):
+        problems.append(f"{path / SUMMARY_JSON} holds a JSON {type(summary).__name__}, expected an object; ignored")
+        log.warning("%s", problems[-1])
+    try:
+        config = _read_config(path / HYDRA_CONFIG, problems)
+        overrides = _read_overrides(path / HYDRA_OVERRIDES)
+    except RunDirError as exc:
+        if strict:
+            raise
+        problems.append(str(exc))
+        config, overrides = None, []
     run = Run(
         path=path,
         info=info,
         ledger=ledger,
         metrics=metrics_frame(ledger, path / LEDGER),
         summary=summary if isinstance(summary, dict) else None,
-        config=_read_config(path / HYDRA_CONFIG, problems),
-        overrides=_read_overrides(path / HYDRA_OVERRIDES),
+        config=config,
+        overrides=overrides,
         problems=problems,
         verify_digests=verify_digests,
+        unreadable=unreadable,
     )
     return run
 
@@ -207,43 +243,79 @@ def _as_float(x: Any) -> float:
     return math.nan if x is None else float(x)
 
 
-def _read_ledger(path: Path, problems: list[str]) -> dict[int, dict[str, Any]]:
+def _read_ledger(path: Path, problems: list[str],
+                 unreadable: dict[str, str] | None = None) -> dict[int, dict[str, Any]]:
+    """The ledger's entries by k. A damaged line raises RunDirError, or, given ``unreadable``, is recorded there
+    (``"line N"`` or ``"trial k"`` -> why) and in ``problems`` and skipped."""
     try:
-        lines = path.read_text(encoding="utf-8").splitlines()
-    except (OSError, UnicodeDecodeError) as exc:
+        data = path.read_bytes()
+    except OSError as exc:
         raise RunDirError(f"cannot read {path}: {exc}") from exc
+    lines = [raw.decode("utf-8", errors="replace") for raw in data.split(b"\n")]
     numbered = [(i + 1, line) for i, line in enumerate(lines) if line.strip()]
     ledger: dict[int, dict[str, Any]] = {}
     for pos, (lineno, line) in enumerate(numbered):
         try:
-            entry = json.loads(line)
-        except json.JSONDecodeError as exc:
-            if pos == len(numbered) - 1:
-                message = (
-                    f"{path}: ignoring the last line ({lineno}), which does not parse ({exc}): "
-                    "a write cut short"
-                )
-                log.warning("%s", message)
-                problems.append(message)
-                break
-            raise RunDirError(
-                f"{path} line {lineno} is not valid JSON ({exc}); the ledger is damaged"
-            ) from exc
-        k = entry.get("k") if isinstance(entry, dict) else None
-        if isinstance(k, bool) or not isinstance(k, int) or k < 0:
-            raise RunDirError(
-                f"{path} line {lineno}: expected an object with an integer 'k', got {line[:80]!r}"
+            entry = _ledger_entry(path, lineno, line, pos == len(numbered) - 1, problems, ledger)
+        except RunDirError as exc:
+            if unreadable is None:
+                raise
+            k = _k_of(line)
+            unreadable[f"trial {k}" if k is not None else f"line {lineno}"] = str(exc)
+            problems.append(str(exc))
+            log.warning("%s", exc)
+            continue
+        if entry is None:
+            break
+        ledger[entry["k"]] = entry
+    return ledger
+
+
+def _k_of(line: str) -> int | None:
+    try:
+        k = json.loads(line).get("k")
+    except (json.JSONDecodeError, AttributeError):
+        return None
+    return k if isinstance(k, int) and not isinstance(k, bool) else None
+
+
+def _ledger_entry(path: Path, lineno: int, line: str, last: bool, problems: list[str],
+                  ledger: dict[int, dict[str, Any]]) -> dict[str, Any] | None:
+    """One ledger line checked; None for a torn last line (recorded in ``problems``)."""
+    try:
+        if "\ufffd" in line:
+            raise json.JSONDecodeError("bytes that are not UTF-8", line, line.index("\ufffd"))
+        entry = json.loads(line)
+    except json.JSONDecodeError as exc:
+        if last:
+            message = (
+                f"{path}: ignoring the last line ({lineno}), which does not parse ({exc}): "
+                "a write cut short"
             )
-        if entry.get("status") not in ("ok", "failed") or not isinstance(entry.get("metrics", {}), dict):
-            raise RunDirError(
-                f"{path} line {lineno}: trial {k} needs status 'ok' or 'failed' and a 'metrics' object"
-            )
-        if k in ledger:
-            message = f"{path} line {lineno}: trial {k} appears again; the later entry is used"
             log.warning("%s", message)
             problems.append(message)
-        ledger[k] = entry
-    return ledger
+            return None
+        raise RunDirError(
+            f"{path} line {lineno} is not valid JSON ({exc}); the ledger is damaged"
+        ) from exc
+    k = entry.get("k") if isinstance(entry, dict) else None
+    if isinstance(k, bool) or not isinstance(k, int) or k < 0:
+        raise RunDirError(
+            f"{path} line {lineno}: expected an object with an integer 'k', got {line[:80]!r}"
+        )
+    if entry.get("status") not in ("ok", "failed") or not isinstance(entry.get("metrics", {}), dict):
+        raise RunDirError(
+            f"{path} line {lineno}: trial {k} needs status 'ok' or 'failed' and a 'metrics' object"
+        )
+    bad = [n for n, v in (entry.get("metrics") or {}).items()
+           if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)))]
+    if bad or not (entry.get("wall_s") is None or isinstance(entry.get("wall_s"), (int, float))):
+        raise RunDirError(f"{path} line {lineno}: trial {k}'s metric(s) {bad or ['wall_s']} are not numbers")
+    if k in ledger:
+        message = f"{path} line {lineno}: trial {k} appears again; the later entry is used"
+        log.warning("%s", message)
+        problems.append(message)
+    return entry
 
 
 def _read_json(path: Path, *, required: bool, problems: list[str] | None = None) -> Any:

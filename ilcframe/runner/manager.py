@@ -18,6 +18,12 @@ Stop rules: n_trials reached (status ``done``); primary metric <= campaign.tol (
 fault_policy=stop (``stopped``); divergence — a non-finite metric or memory, or the primary metric above
 divergence_factor times the first good trial's (``diverged``: the diverging trial is *not* committed, the last good
 memory stays ``memory/last``, and :class:`~ilcframe.errors.DivergenceError` is raised for the CLI).
+
+Contract checks (:func:`check_record`, :func:`check_memory`): an ``ok`` record must carry every metric the
+experiment declares, each a real number; every memory (the one loaded on resume, and each the learner returns)
+must have exactly the keys, shapes and dtypes of ``learner.initial()``. A breach raises
+:class:`~ilcframe.errors.ContractError` at once, before anything of that trial is committed (a missing primary
+metric would otherwise become NaN, the reference of divergence detection, and switch it off).
 """
 
 from __future__ import annotations
@@ -33,7 +39,7 @@ import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
 from ilcframe.config.campaign import CampaignConfig
-from ilcframe.errors import DivergenceError, RunDirError
+from ilcframe.errors import ContractError, DivergenceError, RunDirError
 from ilcframe.experiment import Experiment, build_experiment, typed_section
 from ilcframe.runner import ledger as ledger_mod
 from ilcframe.runner import outputs, rundir
@@ -110,6 +116,7 @@ class TrialManager:
         info = rundir.read_run_json(run_dir)
         info.update(status="running", n_trials=self.campaign.n_trials)
         info.pop("diverged", None)
+        rundir.record_code(info)
         rundir.write_run_json(run_dir, info)
         return self
 
@@ -119,6 +126,8 @@ class TrialManager:
         k_done = entries[-1]["k"] if entries else 0
         memory = self.memory.load(k_done)
         exp, camp = self.experiment, self.campaign
+        spec = memory_spec(exp.learner.initial())
+        check_memory(spec, memory, f"the memory loaded from memory/{step_name(k_done)}")
         primary = exp.primary_metric
         ref = next((e["metrics"][primary] for e in entries if e["status"] == "ok"), None)
         status, message = "done", ""
@@ -129,12 +138,15 @@ class TrialManager:
             for k in range(k_done + 1, camp.n_trials + 1):
                 t0 = time.perf_counter()
                 record = exp.run_trial(memory, k, trial_rng(camp.seed, k))
+                check_record(exp, record, k)
                 log_rel = f"logs/trial_{step_name(k)}.mcap"
                 digest = self._write_log(record, k, log_rel)
                 value = record.metrics.get(primary, math.nan)
                 if record.status == "ok":
                     bad = _divergence(record.metrics, value, ref, camp.divergence_factor)
                     new_memory = exp.learner.update(memory, record, k) if not bad else memory
+                    if not bad:
+                        check_memory(spec, new_memory, f"learner.update after trial {k}")
                     if not bad and not all(np.all(np.isfinite(v)) for v in new_memory.values()):
                         bad = "the learner produced a non-finite feedforward"
                     if bad:
@@ -202,6 +214,54 @@ class TrialManager:
         self._refresh(entries, "diverged")
         self._set_status("diverged", diverged={"k": k, "reason": why, "metrics": record.metrics})
         raise DivergenceError(msg)
+
+
+def check_record(exp: Experiment, record: Any, k: int) -> None:
+    """An ``ok`` record of trial k carries every declared metric as a real number (ContractError otherwise)."""
+    if record.status not in ("ok", "failed"):
+        raise ContractError(f"experiment {exp.name!r}, trial {k}: record status {record.status!r} "
+                            "(allowed: ok, failed)")
+    if exp.primary_metric not in exp.metrics:
+        raise ContractError(f"experiment {exp.name!r}: primary_metric {exp.primary_metric!r} is not among its "
+                            f"declared metrics ({', '.join(exp.metrics)})")
+    if record.status != "ok":
+        return
+    missing = [m for m in exp.metrics if m not in record.metrics]
+    if missing:
+        raise ContractError(f"experiment {exp.name!r}, trial {k}: the record lacks declared metric(s) "
+                            f"{', '.join(missing)} (it has: {', '.join(record.metrics) or 'none'})")
+    bad = [m for m, v in record.metrics.items()
+           if isinstance(v, bool) or not isinstance(v, (int, float, np.integer, np.floating))]
+    if bad:
+        raise ContractError(f"experiment {exp.name!r}, trial {k}: metric(s) {', '.join(bad)} are not real numbers "
+                            f"({', '.join(type(record.metrics[m]).__name__ for m in bad)})")
+
+
+MemorySpec = dict[str, tuple[tuple[int, ...], np.dtype]]
+
+
+def memory_spec(memory: Any) -> MemorySpec:
+    """The keys, shapes and dtypes of a learner's ``initial()`` memory."""
+    if not isinstance(memory, dict) or not all(isinstance(v, np.ndarray) for v in memory.values()):
+        raise ContractError(f"learner.initial() must return a dict of numpy arrays, got {type(memory).__name__}"
+                            + (f" with {sorted(type(v).__name__ for v in memory.values())}"
+                               if isinstance(memory, dict) else ""))
+    return {name: (v.shape, v.dtype) for name, v in memory.items()}
+
+
+def check_memory(spec: MemorySpec, memory: Any, where: str) -> None:
+    """``memory`` has exactly the keys, shapes and dtypes of ``spec`` (ContractError naming what differs)."""
+    if not isinstance(memory, dict):
+        raise ContractError(f"{where}: a memory must be a dict of numpy arrays, got {type(memory).__name__}")
+    if set(memory) != set(spec):
+        extra, missing = sorted(set(memory) - set(spec)), sorted(set(spec) - set(memory))
+        raise ContractError(f"{where}: memory keys differ from learner.initial()'s (extra: {extra or 'none'}, "
+                            f"missing: {missing or 'none'})")
+    for name, (shape, dtype) in spec.items():
+        v = memory[name]
+        if not isinstance(v, np.ndarray) or v.shape != shape or v.dtype != dtype:
+            got = f"{v.shape} {v.dtype}" if isinstance(v, np.ndarray) else type(v).__name__
+            raise ContractError(f"{where}: memory[{name!r}] is {got}, learner.initial() gives {shape} {dtype}")
 
 
 def _divergence(metrics: dict[str, float], value: float, ref: float | None, factor: float) -> str | None:

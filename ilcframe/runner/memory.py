@@ -9,6 +9,10 @@ Layout under ``<run_dir>/memory/``::
 A step directory is written as ``.tmp-000017-<pid>/``, every file fsynced, then renamed into place, so a step
 directory that exists is complete. ``last`` is replaced atomically after the ledger line of that trial is written;
 the ledger is the commit record (see :mod:`ilcframe.runner.manager`), ``last`` a convenience for people and tools.
+
+Loading checks everything it can against ``meta.json`` (the npz's SHA-256, its keys, each array's shape and dtype)
+and turns every failure (a missing or truncated file, flipped bytes, a meta.json of the wrong JSON types) into a
+:class:`~ilcframe.errors.RunDirError` naming the step directory and what is wrong.
 """
 
 from __future__ import annotations
@@ -17,7 +21,9 @@ import hashlib
 import json
 import os
 import shutil
+import zipfile
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -53,7 +59,8 @@ class MemoryStore:
             os.fsync(f.fileno())
         digest = hashlib.sha256((tmp / "memory.npz").read_bytes()).hexdigest()
         meta = {"k": k, "keys": sorted(arrays), "sha256": digest,
-                "shapes": {n: list(a.shape) for n, a in arrays.items()}}
+                "shapes": {n: list(a.shape) for n, a in arrays.items()},
+                "dtypes": {n: a.dtype.str for n, a in arrays.items()}}
         write_bytes_atomic(tmp / "meta.json", (json.dumps(meta, indent=2) + "\n").encode())
         fsync_dir(tmp)
         if final.exists():  # left by a crash after the rename but before the ledger line: same content, replace
@@ -69,10 +76,17 @@ class MemoryStore:
             blob = (d / "memory.npz").read_bytes()
         except (OSError, ValueError) as e:
             raise RunDirError(f"memory step {d} is missing or unreadable ({e}); the run dir is damaged") from None
+        if not isinstance(meta, dict) or not isinstance(meta.get("sha256"), str):
+            raise RunDirError(f"memory step {d}: meta.json is damaged (expected an object with a 'sha256' string)")
         if hashlib.sha256(blob).hexdigest() != meta["sha256"]:
             raise RunDirError(f"memory step {d}: memory.npz does not match its recorded sha256; refusing to use it")
-        with np.load(d / "memory.npz", allow_pickle=False) as z:
-            return {name: z[name].copy() for name in z.files}
+        try:
+            with np.load(d / "memory.npz", allow_pickle=False) as z:
+                memory = {name: z[name].copy() for name in z.files}
+        except (OSError, ValueError, EOFError, zipfile.BadZipFile, KeyError) as e:
+            raise RunDirError(f"memory step {d}: memory.npz is not a readable array archive ({e})") from None
+        _check_meta(d, meta, memory)
+        return memory
 
     def set_last(self, k: int) -> None:
         write_bytes_atomic(self.root / "last", (step_name(k) + "\n").encode())
@@ -93,3 +107,19 @@ class MemoryStore:
                 shutil.rmtree(p, ignore_errors=True)
                 removed.append(p)
         return removed
+
+
+def _check_meta(d: Path, meta: dict[str, Any], memory: Memory) -> None:
+    """The arrays must be the ones meta.json lists, with its shapes and (when recorded) dtypes."""
+    keys, shapes, dtypes = meta.get("keys"), meta.get("shapes"), meta.get("dtypes", {})
+    if not isinstance(keys, list) or not isinstance(shapes, dict) or not isinstance(dtypes, dict):
+        raise RunDirError(f"memory step {d}: meta.json is damaged ('keys' a list, 'shapes' and 'dtypes' objects)")
+    if sorted(memory) != sorted(keys):
+        raise RunDirError(f"memory step {d}: memory.npz holds {sorted(memory)}, meta.json lists {sorted(keys)}")
+    for name, a in memory.items():
+        if shapes.get(name) != list(a.shape):
+            raise RunDirError(f"memory step {d}: array {name!r} has shape {list(a.shape)}, meta.json says "
+                              f"{shapes.get(name)}")
+        if name in dtypes and dtypes[name] != a.dtype.str:
+            raise RunDirError(f"memory step {d}: array {name!r} has dtype {a.dtype.str}, meta.json says "
+                              f"{dtypes[name]}")

@@ -4,18 +4,27 @@ Overrides that keep the memory meaningful (``campaign.n_trials``, ``campaign.tol
 ``ilcframe.config.campaign.RESUMABLE_KEYS``) are accepted. Any other change — a different plant, learner, gain,
 seed — would continue learning from a memory built for another experiment, so it is refused with a message that
 names every changed key.
+
+Code: run.json records the code the run was made with (``rundir.code_identity``). Resuming under other code (another
+version, or changed source) logs a warning naming what differs (and the run records the new code, keeping the old
+in ``code_history``); with ``campaign.strict_code=true`` it is refused instead, since a changed plant or learner
+could make the stored memory mean something else.
 """
 
 from __future__ import annotations
 
+import logging
 from pathlib import Path
 from typing import Any
 
 from omegaconf import OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from ilcframe.config.campaign import RESUMABLE_KEYS
 from ilcframe.errors import ResumeMismatchError, RunDirError
 from ilcframe.runner import rundir
+
+log = logging.getLogger(__name__)
 
 
 def parse_overrides(overrides: list[str]) -> list[str]:
@@ -42,8 +51,11 @@ def resume_config(run_dir: str | Path, overrides: list[str]) -> dict[str, Any]:
             f"resume: {run_dir / rundir.RUN_CONFIG} no longer matches the config hash in run.json; it was edited "
             "by hand. Restore it, or start a new run."
         )
-    merged = OmegaConf.merge(OmegaConf.create(saved), OmegaConf.from_dotlist(parse_overrides(overrides)))
-    new = OmegaConf.to_container(merged, resolve=True)
+    try:
+        merged = OmegaConf.merge(OmegaConf.create(saved), OmegaConf.from_dotlist(parse_overrides(overrides)))
+        new = OmegaConf.to_container(merged, resolve=True)
+    except OmegaConfBaseException as e:
+        raise ResumeMismatchError(f"resume: cannot apply the overrides {overrides}: {str(e).splitlines()[0]}") from None
     old_id, new_id = rundir.experiment_identity(saved), rundir.experiment_identity(new)
     changed = sorted(k for k in set(old_id) | set(new_id) if old_id.get(k, "<absent>") != new_id.get(k, "<absent>"))
     if changed:
@@ -53,4 +65,20 @@ def resume_config(run_dir: str | Path, overrides: list[str]) -> dict[str, Any]:
             + "\n".join(lines)
             + f"\nOn resume only these keys may change: {', '.join(RESUMABLE_KEYS)}. Start a new run for the rest."
         )
+    check_code(run_dir, info, new)
     return new
+
+
+def check_code(run_dir: Path, info: dict[str, Any], container: dict[str, Any]) -> None:
+    """Warn (or, with ``campaign.strict_code``, refuse) when the code differs from the code that made the run."""
+    diffs = rundir.code_differences(info.get("code"), rundir.code_identity())
+    if not diffs:
+        return
+    what = "; ".join(diffs)
+    if (container.get("campaign") or {}).get("strict_code") is True:
+        raise ResumeMismatchError(
+            f"resume refused (campaign.strict_code=true): {run_dir} was made with other code: {what}. "
+            "Resume with the code the run was made with, or with campaign.strict_code=false to continue anyway."
+        )
+    log.warning("resuming %s under other code than it was made with: %s (campaign.strict_code=true refuses this)",
+                run_dir, what)

@@ -27,6 +27,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
+from ilcframe.config.sections import named_choice
 from ilcframe.errors import ConfigError
 from ilcframe.experiment import check, typed_section
 from ilcframe.tendon.common import CostConfig, TapTask, make_cost
@@ -237,8 +238,5 @@ CONTROLLERS: dict[str, type] = {"ilqg": IlqgTap, "mppi": MppiTap, "fbsde": Fbsde
 
 def make_controller(section: Any, finger: TendonFinger, task: TapTask) -> TapController:
     """The controller named by ``section.name`` (see :data:`CONTROLLERS`), its section validated."""
-    name = section.get("name") if section is not None else None
-    if name not in CONTROLLERS:
-        raise ConfigError("controller.name", f"unknown tap controller {name!r}", ", ".join(sorted(CONTROLLERS)))
-    cls = CONTROLLERS[name]
+    cls = CONTROLLERS[named_choice(section, "controller", CONTROLLERS)]
     return cls(typed_section(section, cls.schema, "controller"), finger, task)

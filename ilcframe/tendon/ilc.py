@@ -26,6 +26,7 @@ from typing import Any, ClassVar
 import numpy as np
 from omegaconf import DictConfig
 
+from ilcframe.config.sections import named_choice
 from ilcframe.errors import ConfigError, DivergenceError
 from ilcframe.experiment import Memory, check, typed_section
 from ilcframe.learning.norm_optimal import NormOptimalILC
@@ -149,8 +150,7 @@ def build(cfg: DictConfig) -> TendonTapIlc:
     mismatch = typed_section(cfg.get("plant"), PlantMismatch, "plant")
     ilc = typed_section(cfg.get("ilc"), IlcConfig, "ilc")
     section = cfg.get("controller")
-    if section is None or section.get("name") != "ilqg":
-        raise ConfigError("controller.name", "tendon_tap_ilc plans with iLQG", "ilqg")
+    named_choice(section, "controller", ("ilqg",))  # tendon_tap_ilc plans with iLQG
     model = IlqgTap(typed_section(section, IlqgTapConfig, "controller"), TendonFinger(params), task)
     plant = TendonFinger(
         dataclasses.replace(params, moment_arm_scale=params.moment_arm_scale * mismatch.moment_arm_scale)

@@ -230,13 +230,15 @@ def load_camera_file(path: str | Path) -> tuple[PinholeCamera | None, np.ndarray
         K = np.array([[i["fx"], 0.0, i["cx"]], [0.0, i["fy"], i["cy"]], [0.0, 0.0, 1.0]], float)
         dist = np.array(i["distortion"], float).reshape(-1)
         size = (int(doc["resolution"][0]), int(doc["resolution"][1]))
+        cam = None
+        if "plate_pose" in doc:
+            R = cv2.Rodrigues(np.array(doc["plate_pose"]["rvec"], float).reshape(3, 1))[0]
+            cam = PinholeCamera(K, dist, size, R, np.array(doc["plate_pose"]["tvec_m"], float).reshape(3))
+        if not (np.all(np.isfinite(K)) and np.all(np.isfinite(dist)) and dist.size == 5 and min(size) > 0):
+            raise ValueError("intrinsics must be finite numbers (5 distortion coefficients), resolution positive")
     except Exception as e:  # any parse or structure problem is the same error for the user
         raise CalibrationError(
             f"camera file {p}: not a camera file ({type(e).__name__}: {e}); it needs "
             "resolution and intrinsics {fx, fy, cx, cy, distortion}"
         ) from None
-    cam = None
-    if "plate_pose" in doc:
-        R = cv2.Rodrigues(np.array(doc["plate_pose"]["rvec"], float).reshape(3, 1))[0]
-        cam = PinholeCamera(K, dist, size, R, np.array(doc["plate_pose"]["tvec_m"], float))
     return cam, K, dist, size

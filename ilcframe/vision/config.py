@@ -279,7 +279,11 @@ def _load(cfg: Mapping[str, Any] | str | Path | None, schema: type, key: str) ->
         path = Path(cfg)
         if not path.is_file():
             raise ConfigError(key, f"config file {path} does not exist")
-        cfg = OmegaConf.load(path)
+        try:
+            cfg = OmegaConf.load(path)
+        except Exception as e:  # yaml's and OmegaConf's parse errors: the file is damaged
+            raise ConfigError(key, f"config file {path} is damaged: not readable YAML ({str(e).splitlines()[0]})")\
+                from None
     return typed_section(cfg, schema, key)
 
 

@@ -97,6 +97,23 @@ def _section(cfg: DictConfig, key: str) -> Any:
     return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
 
 
+def _check_task_names(cfg: DictConfig, rig: RigConfig, obj: ObjectConfig) -> None:
+    """The ``planner`` and ``task`` sections are valid, and the task's ``rig`` and ``object`` name the rig and
+    object this config composes (else the plan would be for other bodies than the ones simulated)."""
+    from ilcframe.wholearm.planning.config import PlannerConfig, TaskConfig
+
+    if _section(cfg, "planner") is not None:  # checked even where the reference does not plan
+        typed_section(_section(cfg, "planner"), PlannerConfig, "planner")
+    task = _section(cfg, "task")
+    if task is None:
+        return
+    typed_section(task, TaskConfig, "task")
+    for key, used in (("rig", rig.name), ("object", obj.name)):
+        named = task.get(key, used)
+        check(named == used, f"task.{key}", f"names {key} {named!r}, but the config composes {key} {used!r}",
+              f"{used!r}, or compose {key}={named}")
+
+
 def build_wholearm(cfg: DictConfig) -> WholeArmExperiment:
     """Build the experiment from the whole composed config (sections in the module docstring)."""
     rig_cfg = typed_section(_section(cfg, "rig"), RigConfig, "rig")
@@ -107,15 +124,16 @@ def build_wholearm(cfg: DictConfig) -> WholeArmExperiment:
     trial = typed_section(_section(cfg, "trial"), TrialConfig, "trial")
     faults = typed_section(_section(cfg, "faults"), FaultConfig, "faults")
     src = typed_section(_section(cfg, "reference"), ReferenceSourceConfig, "reference")
-    ref = REFERENCE_SOURCES[src.kind](cfg, src, rig_cfg, obj_cfg)
-    rig_true, obj_true = true_layouts(rig_cfg, obj_cfg, mismatch, controller)
-    markers = MarkerLayout.from_config(marker_config(_section(cfg, "markers")))
+    marker_cfg = marker_config(_section(cfg, "markers"))
+    camera_cfg = camera_config(_section(cfg, "camera"))
+    _check_task_names(cfg, rig_cfg, obj_cfg)
+    rig_true, obj_true = true_layouts(rig_cfg, obj_cfg, mismatch, controller)  # checks the layouts before planning
+    markers = MarkerLayout.from_config(marker_cfg)
     markers.check_inside(obj_true.vertices)
     real_markers = true_markers(markers, mismatch)
     real_markers.check_inside(obj_true.vertices, "mismatch.marker_offset_m")
-    camera = misplaced_marker_camera(
-        in_loop_camera_config(camera_config(_section(cfg, "camera")), trial), markers, real_markers
-    )
+    camera = misplaced_marker_camera(in_loop_camera_config(camera_cfg, trial), markers, real_markers)
+    ref = REFERENCE_SOURCES[src.kind](cfg, src, rig_cfg, obj_cfg)  # plans (slow) last, once all else is checked
     runner = TrialRunner(ref, rig_true, obj_true, camera, real_markers, trial, faults)
     learner = WholeArmLearner(learner_cfg, ref, rig_true.tau_limit)
     return WholeArmExperiment(str(cfg.get("experiment_name")), ref, learner, runner, trial)

@@ -17,13 +17,14 @@ import io
 import json
 import os
 import tempfile
+import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from ilcframe.errors import PlanMismatchError
+from ilcframe.errors import DamagedFileError, MissingFileError, PlanMismatchError
 from ilcframe.experiment import typed_section
 from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
 from ilcframe.wholearm.planning.features import Feature
@@ -186,6 +187,26 @@ def save_plan(bundle: PlanBundle, stem: str | Path) -> tuple[Path, Path]:
     return jpath, npath
 
 
+def _plan_arrays(npath: Path, blob: bytes) -> tuple[Plan, dict[str, np.ndarray]]:
+    """The Plan and all arrays of a plan's npz; DamagedFileError naming what is wrong."""
+    try:
+        with np.load(io.BytesIO(blob), allow_pickle=False) as z:
+            arrays = {k: z[k] for k in z.files}
+    except (OSError, ValueError, EOFError, KeyError, zipfile.BadZipFile) as e:
+        raise DamagedFileError(f"plan file {npath} is damaged: not a readable array archive ({e})") from None
+    missing = [f.name for f in dataclasses.fields(Plan) if f"plan.{f.name}" not in arrays]
+    if missing:
+        raise DamagedFileError(f"plan file {npath} is damaged: arrays {missing} are missing")
+    wrong = [k for k, a in arrays.items() if k.startswith("plan.") and a.dtype.kind not in "biuf"]
+    if wrong:
+        raise DamagedFileError(f"plan file {npath} is damaged: arrays {wrong} are not numeric")
+    try:
+        plan = Plan(**{f.name: arrays[f"plan.{f.name}"] for f in dataclasses.fields(Plan)})
+    except (ValueError, TypeError) as e:
+        raise DamagedFileError(f"plan file {npath} is damaged: {e}") from None
+    return plan, arrays
+
+
 def _json_default(x: Any) -> Any:
     if isinstance(x, np.ndarray):
         return x.tolist()
@@ -198,11 +219,15 @@ def read_info(stem: str | Path) -> dict[str, Any]:
     """The JSON half of a plan file (no checks beyond the format)."""
     jpath, _ = _paths(stem)
     if not jpath.is_file():
-        raise FileNotFoundError(
+        raise MissingFileError(
             f"plan file {jpath} does not exist; make one with `python -m ilcframe.plan task=...`"
         )
-    with open(jpath) as fh:
-        info = json.load(fh)
+    try:
+        info = json.loads(jpath.read_bytes().decode("utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as e:
+        raise DamagedFileError(f"plan file {jpath} is damaged: not readable JSON ({e})") from None
+    if not isinstance(info, dict):
+        raise DamagedFileError(f"plan file {jpath} is damaged: a JSON {type(info).__name__}, expected an object")
     if info.get("format") != PLAN_FORMAT:
         raise PlanMismatchError(f"{jpath} is not an ilcframe plan file (format {info.get('format')!r})")
     if info.get("version") != PLAN_VERSION:
@@ -211,6 +236,10 @@ def read_info(stem: str | Path) -> dict[str, Any]:
             f"{PLAN_VERSION}; "
             "re-plan with `python -m ilcframe.plan`"
         )
+    for key, kind in (("npz_sha256", str), ("rig_hash", str), ("object_hash", str), ("arrays", dict)):
+        if not isinstance(info.get(key), kind):
+            raise DamagedFileError(f"plan file {jpath} is damaged: '{key}' should be a JSON "
+                                   f"{'string' if kind is str else 'object'}, got {info.get(key)!r:.60}")
     return info
 
 
@@ -232,14 +261,16 @@ def load_plan(stem: str | Path, rig: Any = None, obj: Any = None) -> PlanBundle:
                 f"Re-plan for this {what} with `python -m ilcframe.plan task=...` or load the plan with the "
                 f"{what} config it was made for"
             )
-    blob = npath.read_bytes()
+    try:
+        blob = npath.read_bytes()
+    except OSError as e:
+        raise MissingFileError(f"plan file {npath} (the arrays of {jpath.name}) is missing or unreadable ({e})") \
+            from None
     if hashlib.sha256(blob).hexdigest() != info["npz_sha256"]:
         raise PlanMismatchError(
             f"{npath} does not match {jpath.name} (SHA-256 differs): the plan files are corrupt"
         )
-    with np.load(io.BytesIO(blob), allow_pickle=False) as z:
-        arrays = {k: z[k] for k in z.files}
-    plan = Plan(**{f.name: arrays[f"plan.{f.name}"] for f in dataclasses.fields(Plan)})
+    plan, arrays = _plan_arrays(npath, blob)
     details = {k.split(".", 1)[1]: v for k, v in arrays.items() if k.startswith("details.")}
     info = {k: v for k, v in info.items() if k not in ("format", "version", "npz", "npz_sha256", "arrays")}
     return PlanBundle(plan, info, details)

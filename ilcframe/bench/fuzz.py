@@ -1,0 +1,279 @@
+"""``python -m ilcframe.bench fuzz``: bad config overrides against every experiment, counted by outcome.
+
+For each experiment in ``conf/experiment/`` the config is composed once; an example then sets one leaf (a value,
+or one element of a list) or one top-level section to a bad value of some type (strings, NaN, +-inf, 0, negative,
+huge, empty and nested lists, mappings, null) and builds the run the way the CLI does: the override goes through
+Hydra's override parser and is applied as Hydra applies it (``OmegaConf.update(..., merge=True)`` on the composed
+config; a config-group name such as ``rig=...`` goes through a real composition), then
+:meth:`~ilcframe.runner.manager.TrialManager.start` builds the experiment into a temporary run dir (no trial).
+
+Outcomes:
+
+- ``built``:      the override was accepted and the run was built;
+- ``slow``:       accepted, and the build was still running at the time limit (``--limit-s``): cut short;
+- ``rejected``:   an :class:`~ilcframe.errors.IlcError` (the one allowed failure);
+- ``traceback``:  any other exception: a bug;
+- ``nonfinite``:  a NaN or infinite value was accepted (built or slow) by a field that does not document one as
+                  meaningful (:data:`ilcframe.config.sections.NONFINITE_OK_KEYS`): a bug.
+
+Prints one JSON line per outcome kind with its count and up to ``--show`` examples, then a total line.
+Options: ``--examples N`` (default 5000), ``--seed S``, ``--limit-s T`` (default 20), ``--experiments a,b``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import contextlib
+import math
+import shutil
+import signal
+import sys
+import tempfile
+import time
+import traceback
+from collections import Counter, defaultdict
+from collections.abc import Iterator, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ilcframe.config.sections import NONFINITE_OK_KEYS
+from ilcframe.config.store import compose_config, conf_dir
+from ilcframe.errors import IlcError
+
+#: bad values as Hydra override text, each with whether it is non-finite
+BAD_VALUES: tuple[str, ...] = (
+    "abc", "''", "nan", "inf", "-inf", "0", "-1", "-0.5", "1e300", "-1e300", "100000000000000000000",
+    "[]", "[[]]", "[abc]", "[nan]", "[1,2,3,4,5,6,7,8,9,10,11,12,13,14,15,16,17]", "{a: 1}", "{}", "null", "true",
+)
+NONFINITE = {"nan", "inf", "-inf", "[nan]"}
+#: bad values for one element of a list
+BAD_ELEMENTS: tuple[str, ...] = ("abc", "nan", "inf", "-inf", "0", "-1", "1e300", "[]", "null", "{a: 1}")
+BASE_OVERRIDES = ("campaign.progress=false",)
+OUTCOMES = ("built", "slow", "rejected", "traceback", "nonfinite")
+
+
+class _Slow(BaseException):
+    """Raised by the alarm inside a build that runs past the time limit (a BaseException: no handler eats it)."""
+
+
+@dataclass(frozen=True)
+class Case:
+    experiment: str
+    override: str  # Hydra override text, e.g. "learner.kLP=nan"
+    key: str
+    nonfinite: bool
+
+
+@dataclass(frozen=True)
+class Outcome:
+    kind: str
+    case: Case
+    detail: str
+    seconds: float
+
+
+def experiment_files() -> list[str]:
+    """The experiments of ``conf/experiment/`` (file stems)."""
+    return sorted(p.stem for p in (conf_dir() / "experiment").glob("*.yaml"))
+
+
+class Target:
+    """One experiment's composed config and the places a bad value can go."""
+
+    def __init__(self, experiment: str):
+        from omegaconf import OmegaConf
+
+        self.experiment = experiment
+        self.overrides = [f"experiment={experiment}", *BASE_OVERRIDES]
+        cfg = compose_config("config", self.overrides, return_hydra_config=True)
+        self.groups = {g for g in OmegaConf.to_container(cfg.hydra.runtime.choices) if "/" not in g and "@" not in g}
+        with _open(cfg):
+            del cfg["hydra"]
+        self.cfg = cfg
+        container = OmegaConf.to_container(cfg, resolve=True)
+        self.sections = sorted(k for k, v in container.items() if isinstance(v, dict))
+        self.leaves: list[str] = []
+        self.lists: dict[str, int] = {}
+        _walk(container, "", self.leaves, self.lists)
+
+    def case(self, rng: np.random.Generator) -> Case:
+        """A random bad override: a leaf (60 %), a list element (25 %) or a whole section (15 %)."""
+        u = rng.random()
+        if u < 0.15 or not self.leaves:
+            key = self.sections[rng.integers(len(self.sections))]
+            value = BAD_VALUES[rng.integers(len(BAD_VALUES))]
+            return Case(self.experiment, f"{key}={value}", key, value in NONFINITE)
+        if u < 0.40 and self.lists:
+            names = sorted(self.lists)
+            key = names[rng.integers(len(names))]
+            return self.element_case(key, int(rng.integers(self.lists[key])),
+                                     BAD_ELEMENTS[rng.integers(len(BAD_ELEMENTS))])
+        key = self.leaves[rng.integers(len(self.leaves))]
+        value = BAD_VALUES[rng.integers(len(BAD_VALUES))]
+        return Case(self.experiment, f"{key}={value}", key, value in NONFINITE)
+
+    def element_case(self, key: str, index: int, value: str) -> Case:
+        """``key`` (a list) with element ``index`` replaced by ``value``."""
+        from omegaconf import OmegaConf
+
+        items = OmegaConf.to_container(OmegaConf.select(self.cfg, key), resolve=True)
+        text = [_hydra_text(v) for v in items]
+        text[index] = value
+        return Case(self.experiment, f"{key}=[{','.join(text)}]", key, value in NONFINITE)
+
+    def build(self, case: Case, limit_s: float) -> Outcome:
+        """Apply ``case`` as the CLI would and build the run in a temporary dir."""
+        from omegaconf import OmegaConf
+
+        from ilcframe.runner.manager import TrialManager
+
+        t0 = time.perf_counter()
+        tmp = Path(tempfile.mkdtemp(prefix="ilcframe-fuzz-"))
+        try:
+            with _time_limit(limit_s):
+                root = case.override.split("=", 1)[0]
+                if root in self.groups:
+                    cfg = compose_config("config", [*self.overrides, case.override])
+                    if "hydra" in cfg:
+                        with _open(cfg):
+                            del cfg["hydra"]
+                else:
+                    cfg = self.cfg.copy()
+                    OmegaConf.set_struct(cfg, True)
+                    _apply_override(cfg, case.override)
+                TrialManager.start(tmp / "run", cfg)
+            kind, detail = ("nonfinite" if _nonfinite_accepted(case) else "built"), ""
+        except _Slow:
+            kind, detail = ("nonfinite" if _nonfinite_accepted(case) else "slow"), f"still building after {limit_s} s"
+        except IlcError as e:
+            kind, detail = "rejected", str(e).splitlines()[0]
+        except Exception as e:  # the point of the fuzzer: anything else is a bug
+            kind, detail = "traceback", f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''} " \
+                                        f"(at {_where(e)})"
+        finally:
+            shutil.rmtree(tmp, ignore_errors=True)
+        return Outcome(kind, case, detail, time.perf_counter() - t0)
+
+
+def _where(e: BaseException) -> str:
+    """The innermost frame of ilcframe's own code in ``e``'s traceback, as ``path:line``."""
+    frames = [f for f in traceback.extract_tb(e.__traceback__) if "/ilcframe/" in f.filename]
+    return f"{frames[-1].filename.split('/ilcframe/', 1)[1]}:{frames[-1].lineno}" if frames else "?"
+
+
+def _nonfinite_accepted(case: Case) -> bool:
+    return case.nonfinite and not any(case.key == k or case.key.startswith(k + ".") for k in NONFINITE_OK_KEYS)
+
+
+def _walk(node: Any, prefix: str, leaves: list[str], lists: dict[str, int]) -> None:
+    for k, v in node.items():
+        key = f"{prefix}{k}"
+        if isinstance(v, dict) and v:
+            _walk(v, key + ".", leaves, lists)
+            continue
+        leaves.append(key)
+        if isinstance(v, list) and v and all(not isinstance(x, (dict, list)) for x in v):
+            lists[key] = len(v)
+
+
+def _hydra_text(v: Any) -> str:
+    if v is None:
+        return "null"
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, float) and not math.isfinite(v):
+        return "nan" if math.isnan(v) else ("inf" if v > 0 else "-inf")
+    if isinstance(v, (int, float)):
+        return repr(v)
+    return f"'{v}'"
+
+
+def _apply_override(cfg: Any, line: str) -> None:
+    """Apply one override line to the composed ``cfg`` exactly as Hydra's config loader does."""
+    from hydra._internal.config_loader_impl import ConfigLoaderImpl
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+
+    from ilcframe.errors import ConfigError
+
+    try:
+        overrides = OverridesParser.create().parse_overrides([line])
+        ConfigLoaderImpl._apply_overrides_to_config(overrides, cfg)
+    except HydraException as e:  # compose_config reports these the same way
+        raise ConfigError("overrides", str(e).splitlines()[0], "python -m ilcframe --help") from None
+
+
+@contextlib.contextmanager
+def _open(cfg: Any) -> Iterator[None]:
+    from omegaconf import open_dict
+
+    with open_dict(cfg):
+        yield
+
+
+@contextlib.contextmanager
+def _time_limit(seconds: float) -> Iterator[None]:
+    """Raise :class:`_Slow` in this (main) thread after ``seconds``; no limit when ``seconds <= 0``."""
+    if seconds <= 0:
+        yield
+        return
+
+    def on_alarm(signum: int, frame: Any) -> None:
+        raise _Slow()
+
+    previous = signal.signal(signal.SIGALRM, on_alarm)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def run(n_examples: int, seed: int, limit_s: float, experiments: Sequence[str] | None = None,
+        progress: bool = False) -> list[Outcome]:
+    """``n_examples`` random cases spread over ``experiments`` (default: all), each built once."""
+    names = list(experiments or experiment_files())
+    rng = np.random.default_rng(seed)
+    targets: dict[str, Target] = {}
+    out = []
+    for i in range(n_examples):
+        name = names[i % len(names)]
+        if name not in targets:
+            targets[name] = Target(name)
+        out.append(targets[name].build(targets[name].case(rng), limit_s))
+        if progress and (i + 1) % 100 == 0:
+            print(f"fuzz: {i + 1}/{n_examples} {dict(Counter(o.kind for o in out))}", file=sys.stderr, flush=True)
+    return out
+
+
+def main(argv: list[str]) -> None:
+    import logging
+
+    from ilcframe.bench._util import emit
+
+    p = argparse.ArgumentParser(prog="python -m ilcframe.bench fuzz")
+    p.add_argument("--examples", type=int, default=5000)
+    p.add_argument("--seed", type=int, default=1)
+    p.add_argument("--limit-s", type=float, default=20.0)
+    p.add_argument("--experiments", default="")
+    p.add_argument("--show", type=int, default=5)
+    a = p.parse_args(argv)
+    logging.disable(logging.WARNING)  # the builds' own warnings would drown the counts
+    names = [n for n in a.experiments.split(",") if n] or None
+    t0 = time.perf_counter()
+    outcomes = run(a.examples, a.seed, a.limit_s, names, progress=True)
+    counts = Counter(o.kind for o in outcomes)
+    by_kind: dict[str, list[Outcome]] = defaultdict(list)
+    for o in outcomes:
+        by_kind[o.kind].append(o)
+    for kind in OUTCOMES:
+        shown = [{"experiment": o.case.experiment, "override": o.case.override, "detail": o.detail[:200]}
+                 for o in by_kind[kind][: a.show]]
+        emit("fuzz_outcome", outcome=kind, count=counts.get(kind, 0), examples=shown)
+    per_exp = Counter(o.case.experiment for o in outcomes)
+    emit("fuzz", examples=len(outcomes), seed=a.seed, limit_s=a.limit_s, counts=dict(counts),
+         per_experiment=dict(per_exp), wall_s=round(time.perf_counter() - t0, 1))
