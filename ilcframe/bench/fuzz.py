@@ -17,7 +17,9 @@ Outcomes:
                   meaningful (:data:`ilcframe.config.sections.NONFINITE_OK_KEYS`): a bug.
 
 Prints one JSON line per outcome kind with its count and up to ``--show`` examples, then a total line.
-Options: ``--examples N`` (default 5000), ``--seed S``, ``--limit-s T`` (default 20), ``--experiments a,b``.
+Options: ``--examples N`` (default 5000), ``--seed S``, ``--limit-s T`` (default 2; 0: none),
+``--experiments a,b``. Every check of a build runs before its slow part (the whole-arm planner plans last), so a
+short limit loses little; a traceback or an accepted NaN met after the limit would be missed.
 """
 
 from __future__ import annotations
@@ -86,9 +88,12 @@ class Target:
     def __init__(self, experiment: str):
         from omegaconf import OmegaConf
 
+        from ilcframe.experiment import experiment_builder
+
         self.experiment = experiment
         self.overrides = [f"experiment={experiment}", *BASE_OVERRIDES]
         cfg = compose_config("config", self.overrides, return_hydra_config=True)
+        experiment_builder(str(cfg.experiment_name))  # import the builder's module now, outside any time limit
         self.groups = {g for g in OmegaConf.to_container(cfg.hydra.runtime.choices) if "/" not in g and "@" not in g}
         with _open(cfg):
             del cfg["hydra"]
@@ -258,7 +263,7 @@ def main(argv: list[str]) -> None:
     p = argparse.ArgumentParser(prog="python -m ilcframe.bench fuzz")
     p.add_argument("--examples", type=int, default=5000)
     p.add_argument("--seed", type=int, default=1)
-    p.add_argument("--limit-s", type=float, default=20.0)
+    p.add_argument("--limit-s", type=float, default=2.0)
     p.add_argument("--experiments", default="")
     p.add_argument("--show", type=int, default=5)
     a = p.parse_args(argv)

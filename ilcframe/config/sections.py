@@ -5,9 +5,12 @@ it. In that order it checks
 
 1. that the section is a mapping (``learner=abc`` is refused, naming the keys the section takes);
 2. types and unknown keys (OmegaConf, against the dataclass's annotations);
-3. that every float in it, nested lists and sub-dataclasses included, is finite, unless its field opts out with
+3. that a field annotated as a (nested) list of numbers holds numbers at that depth (OmegaConf itself lets a list or
+   a mapping through as an element of ``list[float]``);
+4. that every float in it, nested lists and sub-dataclasses included, is finite and at most :data:`MAX_MAGNITUDE`
+   in size (no quantity here comes near it: a bigger one is a typo), unless its field opts out with
    ``field(metadata=NONFINITE_OK)`` because NaN or inf means something there (say so in the field's docs);
-4. values, in the dataclass's ``__post_init__`` (with :func:`check`).
+5. values, in the dataclass's ``__post_init__`` (with :func:`check`).
 
 Every failure becomes a :class:`~ilcframe.errors.ConfigError` naming ``key.<field>``, what was given and what is
 allowed; so does a ``TypeError`` or ``ValueError`` that a ``__post_init__`` raises on a value it did not expect.
@@ -17,6 +20,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import types
 import typing
 from collections.abc import Mapping
 from typing import Any, TypeVar
@@ -28,6 +32,8 @@ from ilcframe.errors import ConfigError
 
 T = TypeVar("T")
 
+#: the largest float magnitude a config value may have (a sanity bound; fields check their physical ranges)
+MAX_MAGNITUDE = 1e15
 #: field metadata of a float field where NaN or inf is a documented, meaningful value
 NONFINITE_OK: dict[str, bool] = {"nonfinite_ok": True}
 #: the full keys (``section.field``) of the fields seen by :func:`typed_section` that opt out of the finite check
@@ -48,7 +54,9 @@ def typed_section(cfg: DictConfig | Mapping[str, Any] | None, schema: type[T], k
         base = OmegaConf.structured(schema)
         writable(base)  # frozen dataclasses make read-only nodes; to_object makes the result frozen again
         merged = OmegaConf.merge(base, cfg if cfg is not None else {})
-        check_finite(OmegaConf.to_container(merged, resolve=True), key, opt_out)
+        plain = OmegaConf.to_container(merged, resolve=True)
+        check_structure(plain, schema, key)
+        check_finite(plain, key, opt_out)
         return OmegaConf.to_object(merged)  # type: ignore[return-value]
     except ConfigError as e:
         sub = e.key if e.key == key or e.key.startswith(key + ".") else f"{key}.{e.key}"
@@ -68,6 +76,8 @@ def check_finite(node: Any, key: str, opt_out: frozenset[str] = frozenset()) -> 
     except under the dotted field paths in ``opt_out``."""
     if isinstance(node, float) and not math.isfinite(node):
         raise ConfigError(key, f"must be a finite number, got {node}")
+    if isinstance(node, float) and abs(node) > MAX_MAGNITUDE:
+        raise ConfigError(key, f"{node:g} is out of any sensible range", f"|value| <= {MAX_MAGNITUDE:g}")
     if isinstance(node, Mapping):
         for k, v in node.items():
             sub = f"{key}.{k}"
@@ -79,15 +89,51 @@ def check_finite(node: Any, key: str, opt_out: frozenset[str] = frozenset()) -> 
             check_finite(v, f"{key}[{i}]", opt_out)
 
 
+def check_structure(node: Any, hint: Any, key: str) -> None:
+    """``node`` (plain containers) has the nesting the annotation ``hint`` asks for where OmegaConf does not check
+    it: numbers, not lists or mappings, as the elements of ``list[float]``, ``list[list[float]]``, ``tuple[...]``."""
+    if node is None or hint is None or hint is Any:
+        return
+    if isinstance(hint, type) and dataclasses.is_dataclass(hint):
+        if isinstance(node, Mapping):
+            hints = _hints(hint)
+            for f in dataclasses.fields(hint):
+                if f.name in node:
+                    check_structure(node[f.name], hints.get(f.name), f"{key}.{f.name}")
+        return
+    origin, args = typing.get_origin(hint), typing.get_args(hint)
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in args if a is not type(None)]
+        if len(options) == 1:
+            check_structure(node, options[0], key)
+        return
+    if hint in (float, int):
+        if isinstance(node, (list, tuple, Mapping)):
+            raise ConfigError(key, f"must be a number, got {_shown(node)}")
+        return
+    if origin in (list, tuple) and isinstance(node, (list, tuple)):
+        items = args if origin is tuple and args and args[-1] is not Ellipsis else None
+        for i, v in enumerate(node):
+            element = (items[i] if i < len(items) else None) if items is not None else (args[0] if args else None)
+            check_structure(v, element, f"{key}[{i}]")
+    elif origin is dict and isinstance(node, Mapping) and len(args) == 2:
+        for k, v in node.items():
+            check_structure(v, args[1], f"{key}.{k}")
+
+
+def _hints(schema: type) -> dict[str, Any]:
+    try:
+        return typing.get_type_hints(schema)
+    except Exception:  # an annotation that cannot be resolved: nothing more to check against
+        return {}
+
+
 def nonfinite_ok_fields(schema: type, prefix: str = "") -> frozenset[str]:
     """The dotted paths of the fields of ``schema`` (and its nested dataclasses) marked with :data:`NONFINITE_OK`."""
     out: set[str] = set()
     if not dataclasses.is_dataclass(schema):
         return frozenset()
-    try:
-        hints = typing.get_type_hints(schema)
-    except Exception:  # an annotation that cannot be resolved: no nested schemas to look into
-        hints = {}
+    hints = _hints(schema)
     for f in dataclasses.fields(schema):
         if f.metadata.get("nonfinite_ok"):
             out.add(prefix + f.name)

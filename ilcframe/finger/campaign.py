@@ -36,9 +36,9 @@ class FingerTaskConfig:
     hold_after: float = 0.6  # s
 
     def __post_init__(self) -> None:
-        check(self.hold_before > 0, "hold_before", "must be > 0 s")
-        check(self.move_time > 0, "move_time", "must be > 0 s")
-        check(self.hold_after > 0, "hold_after", "must be > 0 s")
+        for name in ("hold_before", "move_time", "hold_after"):  # a trial is a few seconds of 1 ms physics steps
+            value = getattr(self, name)
+            check(0 < value <= 600, name, f"must be in (0, 600] s, got {value}")
 
     @property
     def duration(self) -> float:

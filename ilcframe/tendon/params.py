@@ -100,8 +100,10 @@ class FingerParams:
         for name, n in (("link_lengths_m", 3), ("masses_kg", 3), ("damping_nms_per_rad", 3)):
             vals = getattr(self, name)
             check(len(vals) == 3, name, f"needs {n} values, one per joint (MCP, PIP, DIP), got {len(vals)}")
-        check(all(v > 0 for v in self.link_lengths_m), "link_lengths_m", "every link length must be > 0")
-        check(all(v > 0 for v in self.masses_kg), "masses_kg", "every mass must be > 0")
+        check(all(0 < v <= 1 for v in self.link_lengths_m), "link_lengths_m",
+              f"every link length must be in (0, 1] m (a finger), got {self.link_lengths_m}")
+        check(all(0 < v <= 10 for v in self.masses_kg), "masses_kg",
+              f"every mass must be in (0, 10] kg (a finger), got {self.masses_kg}")
         check(all(v >= 0 for v in self.damping_nms_per_rad), "damping_nms_per_rad", "damping must be >= 0")
         check(self.tau_s > 0, "tau_s", f"must be > 0, got {self.tau_s}")
         check(self.sigma >= 0, "sigma", f"must be >= 0, got {self.sigma}")

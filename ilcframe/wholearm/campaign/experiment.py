@@ -27,7 +27,7 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from ilcframe.errors import PlanMismatchError
+from ilcframe.errors import ConfigError, IlcError, PlanMismatchError
 from ilcframe.experiment import Memory, check, typed_section
 from ilcframe.signals import TrialRecord
 from ilcframe.vision.config import camera_config, marker_config
@@ -132,7 +132,12 @@ def build_wholearm(cfg: DictConfig) -> WholeArmExperiment:
     markers.check_inside(obj_true.vertices)
     real_markers = true_markers(markers, mismatch)
     real_markers.check_inside(obj_true.vertices, "mismatch.marker_offset_m")
-    camera = misplaced_marker_camera(in_loop_camera_config(camera_cfg, trial), markers, real_markers)
+    try:
+        camera = misplaced_marker_camera(in_loop_camera_config(camera_cfg, trial), markers, real_markers)
+    except IlcError:
+        raise
+    except (ValueError, ArithmeticError) as e:  # a camera the vision code cannot calibrate or place; it says why
+        raise ConfigError("camera", str(e).splitlines()[0] if str(e) else type(e).__name__) from None
     ref = REFERENCE_SOURCES[src.kind](cfg, src, rig_cfg, obj_cfg)  # plans (slow) last, once all else is checked
     runner = TrialRunner(ref, rig_true, obj_true, camera, real_markers, trial, faults)
     learner = WholeArmLearner(learner_cfg, ref, rig_true.tau_limit)

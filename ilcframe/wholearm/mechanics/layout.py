@@ -279,6 +279,17 @@ class RigLayout:
         return dataclasses.replace(self, **changes)
 
 
+def _numbers(value: Any, key: str, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as a finite float array of ``shape`` (-1: any length), or ConfigError naming ``key``."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(key, f"needs numbers of shape {shape}, got {value!r:.60}") from None
+    if a.ndim != len(shape) or any(n not in (-1, m) for n, m in zip(shape, a.shape)) or not np.all(np.isfinite(a)):
+        raise ConfigError(key, f"needs finite numbers of shape {shape}, got {value!r:.60}")
+    return a
+
+
 def _finger_layout(cfg: FingerConfig, name: str, index: int, key: str) -> FingerLayout:
     if cfg.polygon_m is None:
         L, w = cfg.length_m, cfg.width_m
@@ -286,9 +297,7 @@ def _finger_layout(cfg: FingerConfig, name: str, index: int, key: str) -> Finger
     else:
         poly = cfg.polygon_m
     poly = validate_polygon(poly, f"finger {name}")
-    com = centroid(poly) if cfg.com_m is None else np.asarray(cfg.com_m, dtype=float)
-    if com.shape != (2,):
-        raise ConfigError(f"{key}.{name}.com_m", f"needs 2 numbers, got {cfg.com_m}")
+    com = centroid(poly) if cfg.com_m is None else _numbers(cfg.com_m, f"{key}.{name}.com_m", (2,))
     if cfg.inertia_kgm2 <= cfg.mass_kg * float(com @ com):
         raise ConfigError(
             f"{key}.{name}.inertia_kgm2",
@@ -307,7 +316,8 @@ def _finger_layout(cfg: FingerConfig, name: str, index: int, key: str) -> Finger
         coulomb=cfg.coulomb_Nm,
         torque_constant_scale=cfg.torque_constant_scale,
         length=float(np.max(poly[:, 0])),
-        limits=None if cfg.limits_deg is None else np.deg2rad(np.asarray(cfg.limits_deg, dtype=float)),
+        limits=None if cfg.limits_deg is None else np.deg2rad(_numbers(cfg.limits_deg, f"{key}.{name}.limits_deg",
+                                                                       (2,))),
     )
 
 
@@ -344,9 +354,7 @@ def object_layout(cfg: ObjectConfig | Any, key: str = "object") -> ObjectLayout:
     v = validate_polygon(cfg.vertices_m, body)
     area = signed_area(v)
     c0 = centroid(v)
-    com = c0 if cfg.com_m is None else np.asarray(cfg.com_m, dtype=float)
-    if com.shape != (2,):
-        raise ConfigError(f"{key}.com_m", f"needs 2 numbers, got {cfg.com_m}")
+    com = c0 if cfg.com_m is None else _numbers(cfg.com_m, f"{key}.com_m", (2,))
     if not point_in_polygon(com, v):
         raise GeometryError(f"body '{body}': the centre of mass {com.tolist()} lies outside the polygon")
     if cfg.inertia_kgm2 is None:
@@ -355,7 +363,7 @@ def object_layout(cfg: ObjectConfig | Any, key: str = "object") -> ObjectLayout:
     else:
         inertia = float(cfg.inertia_kgm2)
         check(inertia > 0, f"{key}.inertia_kgm2", f"must be > 0, got {inertia}")
-    markers = np.zeros((0, 2)) if cfg.markers_m is None else np.asarray(cfg.markers_m, dtype=float).reshape(-1, 2)
+    markers = np.zeros((0, 2)) if cfg.markers_m is None else _numbers(cfg.markers_m, f"{key}.markers_m", (-1, 2))
     for i, m in enumerate(markers):
         if not point_in_polygon(m, v, margin=cfg.marker_radius_m):
             raise GeometryError(
