@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import copy
 import math
 import shutil
 import signal
@@ -54,6 +55,7 @@ NONFINITE = {"nan", "inf", "-inf", "[nan]"}
 #: bad values for one element of a list
 BAD_ELEMENTS: tuple[str, ...] = ("abc", "nan", "inf", "-inf", "0", "-1", "1e300", "[]", "null", "{a: 1}")
 BASE_OVERRIDES = ("campaign.progress=false",)
+CLI_KEYS = ("resume",)
 OUTCOMES = ("built", "slow", "rejected", "traceback", "nonfinite")
 
 
@@ -103,6 +105,8 @@ class Target:
         self.leaves: list[str] = []
         self.lists: dict[str, int] = {}
         _walk(container, "", self.leaves, self.lists)
+        # ``resume=`` is taken by the CLI before any composition (a run dir path, checked by ``resume()``)
+        self.leaves = [k for k in self.leaves if k not in CLI_KEYS]
 
     def case(self, rng: np.random.Generator) -> Case:
         """A random bad override: a leaf (60 %), a list element (25 %) or a whole section (15 %)."""
@@ -146,7 +150,7 @@ class Target:
                         with _open(cfg):
                             del cfg["hydra"]
                 else:
-                    cfg = self.cfg.copy()
+                    cfg = copy.deepcopy(self.cfg)  # DictConfig.copy() is shallow: the override would stay
                     OmegaConf.set_struct(cfg, True)
                     _apply_override(cfg, case.override)
                 TrialManager.start(tmp / "run", cfg)
