@@ -18,16 +18,21 @@ Outcomes:
 
 Prints one JSON line per outcome kind with its count and up to ``--show`` examples, then a total line.
 Options: ``--examples N`` (default 5000), ``--seed S``, ``--limit-s T`` (default 2; 0: none),
-``--experiments a,b``. Every check of a build runs before its slow part (the whole-arm planner plans last), so a
-short limit loses little; a traceback or an accepted NaN met after the limit would be missed.
+``--experiments a,b``. Each build runs in a forked child process, killed at the limit; every
+check of a build runs before its slow part (the whole-arm planner plans last), so a short limit loses little; a
+traceback met after the limit would be missed, and a build cut short with a NaN in it is given a second look of
+``CONFIRM_S`` before it counts as ``nonfinite``.
 """
 
 from __future__ import annotations
 
 import argparse
 import contextlib
-import copy
+import json
 import math
+import os
+import pickle
+import select
 import shutil
 import signal
 import sys
@@ -56,11 +61,8 @@ NONFINITE = {"nan", "inf", "-inf", "[nan]"}
 BAD_ELEMENTS: tuple[str, ...] = ("abc", "nan", "inf", "-inf", "0", "-1", "1e300", "[]", "null", "{a: 1}")
 BASE_OVERRIDES = ("campaign.progress=false",)
 CLI_KEYS = ("resume",)
+CONFIRM_S = 20.0  # the time limit of the second look at a build cut short with a non-finite value in it
 OUTCOMES = ("built", "slow", "rejected", "traceback", "nonfinite")
-
-
-class _Slow(BaseException):
-    """Raised by the alarm inside a build that runs past the time limit (a BaseException: no handler eats it)."""
 
 
 @dataclass(frozen=True)
@@ -100,6 +102,7 @@ class Target:
         with _open(cfg):
             del cfg["hydra"]
         self.cfg = cfg
+        self._pickled = pickle.dumps(cfg)
         container = OmegaConf.to_container(cfg, resolve=True)
         self.sections = sorted(k for k, v in container.items() if isinstance(v, dict))
         self.leaves: list[str] = []
@@ -134,37 +137,79 @@ class Target:
         return Case(self.experiment, f"{key}=[{','.join(text)}]", key, value in NONFINITE)
 
     def build(self, case: Case, limit_s: float) -> Outcome:
-        """Apply ``case`` as the CLI would and build the run in a temporary dir."""
+        """Apply ``case`` as the CLI would and build the run in a temporary dir, in a forked child process (so a
+        build cut short at ``limit_s`` leaves nothing half-done in this one); ``limit_s <= 0``: here, no limit."""
+        t0 = time.perf_counter()
+        if limit_s <= 0:
+            kind, detail = self._build_here(case)
+        else:
+            kind, detail = _in_child(lambda: self._build_here(case), limit_s)
+        if kind == "slow" and _nonfinite_accepted(case):
+            if limit_s < CONFIRM_S:  # cut short with a NaN still in: accepted, or the checks just slow (load)?
+                kind, detail = self.build(case, CONFIRM_S).kind, detail
+            else:
+                kind = "nonfinite"
+        return Outcome(kind, case, detail, time.perf_counter() - t0)
+
+    def _build_here(self, case: Case) -> tuple[str, str]:
         from omegaconf import OmegaConf
 
         from ilcframe.runner.manager import TrialManager
 
-        t0 = time.perf_counter()
         tmp = Path(tempfile.mkdtemp(prefix="ilcframe-fuzz-"))
         try:
-            with _time_limit(limit_s):
-                root = case.override.split("=", 1)[0]
-                if root in self.groups:
-                    cfg = compose_config("config", [*self.overrides, case.override])
-                    if "hydra" in cfg:
-                        with _open(cfg):
-                            del cfg["hydra"]
-                else:
-                    cfg = copy.deepcopy(self.cfg)  # DictConfig.copy() is shallow: the override would stay
-                    OmegaConf.set_struct(cfg, True)
-                    _apply_override(cfg, case.override)
-                TrialManager.start(tmp / "run", cfg)
-            kind, detail = ("nonfinite" if _nonfinite_accepted(case) else "built"), ""
-        except _Slow:
-            kind, detail = ("nonfinite" if _nonfinite_accepted(case) else "slow"), f"still building after {limit_s} s"
+            root = case.override.split("=", 1)[0]
+            if root in self.groups:
+                cfg = compose_config("config", [*self.overrides, case.override])
+                if "hydra" in cfg:
+                    with _open(cfg):
+                        del cfg["hydra"]
+            else:
+                cfg = pickle.loads(self._pickled)  # a fresh deep copy (DictConfig.copy() is shallow), fast
+                OmegaConf.set_struct(cfg, True)
+                _apply_override(cfg, case.override)
+            TrialManager.start(tmp / "run", cfg)
+            return ("nonfinite" if _nonfinite_accepted(case) else "built"), ""
         except IlcError as e:
-            kind, detail = "rejected", str(e).splitlines()[0]
+            return "rejected", str(e).splitlines()[0]
         except Exception as e:  # the point of the fuzzer: anything else is a bug
-            kind, detail = "traceback", f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''} " \
-                                        f"(at {_where(e)})"
+            return "traceback", f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''} (at {_where(e)})"
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
-        return Outcome(kind, case, detail, time.perf_counter() - t0)
+
+
+def _in_child(fn: Any, limit_s: float) -> tuple[str, str]:
+    """``fn()`` (returning ``(kind, detail)``) in a forked child; ``("slow", ...)`` if it runs past ``limit_s``."""
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: report and leave at once, running no cleanup of the parent's
+        os.close(read)
+        try:
+            result = fn()
+        except BaseException as e:
+            result = ("traceback", f"{type(e).__name__}: {e}")
+        os.write(write, json.dumps(result).encode())
+        os._exit(0)
+    os.close(write)
+    deadline = time.monotonic() + limit_s
+    chunks = []
+    try:
+        while True:
+            ready, _, _ = select.select([read], [], [], max(0.0, deadline - time.monotonic()))
+            if not ready:
+                os.kill(pid, signal.SIGKILL)
+                return "slow", f"still building after {limit_s} s"
+            chunk = os.read(read, 65536)
+            if not chunk:
+                break
+            chunks.append(chunk)
+    finally:
+        os.close(read)
+        os.waitpid(pid, 0)
+    if not chunks:
+        return "traceback", "the build killed its process (no result)"
+    kind, detail = json.loads(b"".join(chunks))
+    return kind, detail
 
 
 def _where(e: BaseException) -> str:
@@ -221,25 +266,6 @@ def _open(cfg: Any) -> Iterator[None]:
 
     with open_dict(cfg):
         yield
-
-
-@contextlib.contextmanager
-def _time_limit(seconds: float) -> Iterator[None]:
-    """Raise :class:`_Slow` in this (main) thread after ``seconds``; no limit when ``seconds <= 0``."""
-    if seconds <= 0:
-        yield
-        return
-
-    def on_alarm(signum: int, frame: Any) -> None:
-        raise _Slow()
-
-    previous = signal.signal(signal.SIGALRM, on_alarm)
-    signal.setitimer(signal.ITIMER_REAL, seconds)
-    try:
-        yield
-    finally:
-        signal.setitimer(signal.ITIMER_REAL, 0)
-        signal.signal(signal.SIGALRM, previous)
 
 
 def run(n_examples: int, seed: int, limit_s: float, experiments: Sequence[str] | None = None,

@@ -303,7 +303,7 @@ def _ledger_entry(path: Path, lineno: int, line: str, last: bool, problems: list
         raise RunDirError(
             f"{path} line {lineno}: expected an object with an integer 'k', got {line[:80]!r}"
         )
-    if entry.get("status") not in ("ok", "failed") or not isinstance(entry.get("metrics", {}), dict):
+    if entry.get("status") not in ("ok", "failed") or not isinstance(entry.get("metrics"), dict):
         raise RunDirError(
             f"{path} line {lineno}: trial {k} needs status 'ok' or 'failed' and a 'metrics' object"
         )

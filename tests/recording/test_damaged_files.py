@@ -84,6 +84,8 @@ def test_ledger_of_wrong_json_types_is_refused(run, edit, match) -> None:
     ledger.write_text("".join(json.dumps(e) + "\n" for e in entries))
     with pytest.raises(RunDirError, match=match):
         resume(run)
+    if "follows" in match:
+        return  # a readable line out of sequence: load_run shows it as it is (only a resume needs the sequence)
     out = load_run(run, strict=False)
     assert out.ks == [1, 3] and out.unreadable  # the report's view: the rest is still shown
     with pytest.raises(RunDirError):
