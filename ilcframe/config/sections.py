@@ -54,9 +54,11 @@ def typed_section(cfg: DictConfig | Mapping[str, Any] | None, schema: type[T], k
         base = OmegaConf.structured(schema)
         writable(base)  # frozen dataclasses make read-only nodes; to_object makes the result frozen again
         merged = OmegaConf.merge(base, cfg if cfg is not None else {})
-        plain = OmegaConf.to_container(merged, resolve=True)
-        check_structure(plain, schema, key)
-        check_finite(plain, key, opt_out)
+        # the values as given (a str field turns nan into "nan" on merging): their nesting, and no NaN anywhere
+        given = OmegaConf.to_container(cfg if isinstance(cfg, DictConfig) else OmegaConf.create(cfg or {}),
+                                       resolve=True)
+        check_structure(given, schema, key)
+        check_finite(given, key, opt_out)
         return OmegaConf.to_object(merged)  # type: ignore[return-value]
     except ConfigError as e:
         sub = e.key if e.key == key or e.key.startswith(key + ".") else f"{key}.{e.key}"
