@@ -3,6 +3,7 @@ ConfigError naming the key, never a traceback; NaN is refused by every float fie
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field
 
@@ -93,9 +94,14 @@ FOUND = [
 ]
 
 
+@functools.cache
+def target(name: str) -> fuzz.Target:
+    return fuzz.Target(name)
+
+
 @pytest.mark.parametrize(("experiment", "override", "key"), FOUND)
 def test_issue_cases_are_config_errors(experiment, override, key) -> None:
-    t = fuzz.Target(experiment)
+    t = target(experiment)
     if override.split("=")[0].split(".")[0] not in t.sections and "." in override.split("=")[0]:
         pytest.skip(f"{experiment} has no section for {override} (renamed?)")
     outcome = t.build(fuzz.Case(experiment, override, key, "nan" in override), 30.0)
@@ -104,7 +110,7 @@ def test_issue_cases_are_config_errors(experiment, override, key) -> None:
 
 
 def test_plan_file_that_does_not_exist_is_a_clear_error(tmp_path) -> None:
-    t = fuzz.Target("wholearm_asym_hexagon")
+    t = target("wholearm_asym_hexagon")
     outcome = t.build(fuzz.Case(t.experiment, f"reference.plan.file={tmp_path}/nope", "reference.plan.file", False),
                       30.0)
     assert outcome.kind == "rejected" and "does not exist" in outcome.detail, outcome

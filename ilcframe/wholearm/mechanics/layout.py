@@ -79,8 +79,12 @@ class FingerConfig:
             prefix + "torque_constant_scale",
             f"must be > 0, got {self.torque_constant_scale}",
         )
+        if self.com_m is not None:
+            _numbers(self.com_m, prefix + "com_m", (2,))
+        if self.polygon_m is not None:
+            _numbers(self.polygon_m, prefix + "polygon_m", (-1, 2))
         if self.limits_deg is not None:
-            lim = list(self.limits_deg)
+            lim = list(_numbers(self.limits_deg, prefix + "limits_deg", (2,)))
             check(
                 len(lim) == 2 and lim[0] < lim[1], prefix + "limits_deg", f"needs [min, max] with min < max, got {lim}"
             )
@@ -214,6 +218,11 @@ class ObjectConfig:
         check(self.vertices_m is not None, "vertices_m", "is required: the object polygon, CCW, in metres")
         check(self.mass_kg > 0, "mass_kg", f"must be > 0, got {self.mass_kg}")
         check(self.marker_radius_m > 0, "marker_radius_m", "must be > 0")
+        if self.com_m is not None:
+            _numbers(self.com_m, "com_m", (2,))
+        if self.inertia_kgm2 is not None:
+            check(isinstance(self.inertia_kgm2, (int, float)) and self.inertia_kgm2 > 0, "inertia_kgm2",
+                  f"must be a number > 0 or null, got {self.inertia_kgm2!r}")
 
 
 # -------------------------------------------------------------------------------------------------- layouts
