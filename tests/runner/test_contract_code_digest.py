@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import logging
+import shutil
 from pathlib import Path
 
 import numpy as np
@@ -19,13 +20,19 @@ from ilcframe.runner.resume import resume_config
 from ilcframe.signals import TrialRecord
 
 
-@pytest.fixture
-def finger_run(tmp_path) -> Path:
-    run = tmp_path / "run"
+@pytest.fixture(scope="module")
+def pristine(tmp_path_factory) -> Path:
+    run = tmp_path_factory.mktemp("code") / "run"
     cfg = compose_config(["experiment=finger", "campaign.n_trials=1", "campaign.progress=false",
                           "plant.physics_dt=0.002", "plant.control_dt=0.01"])
     TrialManager.start(run, cfg).run()
     return run
+
+
+@pytest.fixture
+def finger_run(pristine, tmp_path) -> Path:
+    shutil.copytree(pristine, tmp_path / "run")
+    return tmp_path / "run"
 
 
 def _pretend_other_code(run: Path, version: str | None = None, part: str | None = "runner") -> None:
