@@ -280,6 +280,9 @@ def run(n_examples: int, seed: int, limit_s: float, experiments: Sequence[str] |
         if name not in targets:
             targets[name] = Target(name)
         out.append(targets[name].build(targets[name].case(rng), limit_s))
+        if progress and out[-1].kind in ("traceback", "nonfinite"):
+            o = out[-1]
+            print(f"fuzz: {o.kind}: {o.case.experiment} {o.case.override}: {o.detail}", file=sys.stderr, flush=True)
         if progress and (i + 1) % 100 == 0:
             print(f"fuzz: {i + 1}/{n_examples} {dict(Counter(o.kind for o in out))}", file=sys.stderr, flush=True)
     return out
