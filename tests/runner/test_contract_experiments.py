@@ -15,6 +15,7 @@ from ilcframe.runner.manager import TrialManager, memory_spec
 
 #: per experiment file: overrides that keep one trial short (the same physics, shorter or smaller)
 REDUCED = {
+    "finger": ["plant.physics_dt=0.002", "plant.control_dt=0.01"],
     "hand_ilc": ["hand.tf=2.0"],
     "tendon_tap_fbsde": ["controller.iterations=20"],
     "tendon_tap_mppi": ["controller.n_samples=64", "controller.warmup_iterations=5"],
@@ -25,8 +26,10 @@ REDUCED = {
                               "trial.camera_rate_hz=20"],
     "wholearm_regular_hexagon": ["reference.kind=push", "reference.push.move_s=0.3",
                                  "reference.push.duration_s=0.6", "trial.camera_rate_hz=20"],
-    "wholearm_regular_hexagon_roll": ["reference.kind=push", "reference.push.move_s=0.3",
-                                      "reference.push.duration_s=0.6", "trial.camera_rate_hz=20"],
+    # the roll's rig has a stop where the push slides the object: the push on the plain rig (the same builder)
+    "wholearm_regular_hexagon_roll": ["rig=two_finger", "task.rig=two_finger", "reference.kind=push",
+                                      "reference.push.move_s=0.3", "reference.push.duration_s=0.6",
+                                      "trial.camera_rate_hz=20"],
 }
 
 
