@@ -341,8 +341,8 @@ def _read_config(path: Path, problems: list[str]) -> dict[str, Any] | None:
         return None
     try:
         cfg = OmegaConf.load(path)
-    except (OSError, OmegaConfBaseException, ValueError) as exc:
-        raise RunDirError(f"{path} is not a readable YAML config ({exc})") from exc
+    except (OSError, OmegaConfBaseException, ValueError, yaml.YAMLError) as exc:
+        raise RunDirError(f"{path} is not a readable YAML config ({str(exc).splitlines()[0]})") from exc
     try:
         return OmegaConf.to_container(cfg, resolve=True)  # type: ignore[return-value]
     except OmegaConfBaseException as exc:

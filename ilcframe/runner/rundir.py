@@ -25,6 +25,7 @@ import platform
 from pathlib import Path
 from typing import Any
 
+import yaml
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
@@ -86,7 +87,7 @@ def load_config(run_dir: Path) -> dict[str, Any]:
         container = OmegaConf.to_container(cfg, resolve=True)
     except FileNotFoundError:
         raise RunDirError(f"{path} is missing; the run dir is damaged") from None
-    except (OSError, UnicodeDecodeError, ValueError, OmegaConfBaseException) as e:  # yaml errors are ValueErrors
+    except (OSError, UnicodeDecodeError, ValueError, yaml.YAMLError, OmegaConfBaseException) as e:
         raise RunDirError(f"{path} is damaged: not a readable YAML config ({str(e).splitlines()[0]})") from None
     if not isinstance(container, dict) or not isinstance(container.get("campaign"), dict):
         raise RunDirError(f"{path} is damaged: expected a mapping with a 'campaign' section, got "

@@ -172,7 +172,10 @@ def test_damaged_run_json(run, content, match, capsys) -> None:
         path.write_text(content)
     with pytest.raises(RunDirError, match=match):
         resume(run)
-    with pytest.raises(SystemExit) as e:  # report: one message, exit 2
+    if content is not None and content.startswith("{"):  # a readable object: report shows the run as it is
+        assert "rms_joint_error_rad" in report(run, capsys)
+        return
+    with pytest.raises(SystemExit) as e:  # unreadable: report gives one message, exit 2
         cli.report(str(run))
     assert e.value.code == 2
     assert "error:" in capsys.readouterr().err
