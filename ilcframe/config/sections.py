@@ -78,7 +78,7 @@ def check_finite(node: Any, key: str, opt_out: frozenset[str] = frozenset()) -> 
     except under the dotted field paths in ``opt_out``."""
     if isinstance(node, float) and not math.isfinite(node):
         raise ConfigError(key, f"must be a finite number, got {node}")
-    if isinstance(node, float) and abs(node) > MAX_MAGNITUDE:
+    if isinstance(node, (int, float)) and not isinstance(node, bool) and abs(node) > MAX_MAGNITUDE:
         raise ConfigError(key, f"{node:g} is out of any sensible range", f"|value| <= {MAX_MAGNITUDE:g}")
     if isinstance(node, Mapping):
         for k, v in node.items():

@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from ilcframe.errors import ConfigError
 from ilcframe.experiment import check
 from ilcframe.signals import TrialRecord
 from ilcframe.tendon.cost import QuadraticCost
@@ -72,7 +73,7 @@ class TapTask:
     def n_steps(self, dt: float) -> int:
         n = round(self.duration_s / dt)
         if not math.isclose(n * dt, self.duration_s, rel_tol=1e-9, abs_tol=1e-12):
-            raise ValueError(f"task.duration_s = {self.duration_s} is not a multiple of dt = {dt}")
+            raise ConfigError("controller.dt", f"task.duration_s = {self.duration_s} is not a multiple of dt = {dt}")
         return n
 
 
