@@ -216,6 +216,7 @@ class ObjectConfig:
 
     def __post_init__(self) -> None:
         check(self.vertices_m is not None, "vertices_m", "is required: the object polygon, CCW, in metres")
+        _numbers(self.vertices_m, "vertices_m", (-1, 2))
         check(self.mass_kg > 0, "mass_kg", f"must be > 0, got {self.mass_kg}")
         check(self.marker_radius_m > 0, "marker_radius_m", "must be > 0")
         if self.com_m is not None:
