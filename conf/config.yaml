@@ -19,6 +19,7 @@ resume: null                  # python -m ilcframe resume=<run_dir> continues a 
 #   live: false                 true: a Foxglove WebSocket server streams the running trial (docs/plant_protocol.md)
 #   live_port: 8765             ws://localhost:<live_port>; 0 picks a free port
 #   live_decimation: 5          stream every n-th sample of the running trial
+#   strict_code: false          resume: refuse (true) or warn (false) when the code differs from the run's
 
 plant:                        # how to reach the plant (an experiment file adds what the plant is)
   remote: null                # HOST:PORT of `python -m ilcframe.rig serve ...`; null = the simulator in process

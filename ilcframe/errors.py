@@ -77,3 +77,18 @@ class PlantRefusedError(PlantError):
 
 class PlantLostError(PlantError):
     """The plant did not answer in time or disconnected during a trial (after ``plant.retries`` retries)."""
+
+
+class ContractError(IlcError):
+    """An experiment or learner broke the contract of :mod:`ilcframe.experiment` (a declared metric missing from a
+    record, a memory with other keys, shapes or dtypes than the learner's ``initial()``): a bug in that experiment."""
+
+
+class DamagedFileError(IlcError, ValueError):
+    """A file ilcframe reads (plan, camera, markers, image, run-dir file) is truncated, holds flipped bytes, the
+    wrong JSON/YAML types, misses keys or has arrays of the wrong shape or dtype; the message names the file and
+    what is damaged."""
+
+
+class MissingFileError(IlcError, FileNotFoundError):
+    """A file a config or command names does not exist; the message says how to make or find one."""

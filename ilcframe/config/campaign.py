@@ -11,6 +11,8 @@ Keys (all validated; a bad one raises ConfigError naming ``campaign.<key>``):
 - ``progress``          show a progress bar on stderr.
 - ``live``              stream the running campaign to Foxglove over WebSocket (``ilcframe.live``) on
                         ``live_port`` (0: a free port), every ``live_decimation``-th sample.
+- ``strict_code``       on resume, refuse to continue under other code than the run was made with (another
+                        ilcframe version or source digest, recorded in run.json); false: warn, naming what differs.
 """
 
 from __future__ import annotations
@@ -33,8 +35,12 @@ class CampaignConfig:
     live: bool = False
     live_port: int = 8765
     live_decimation: int = 5
+    strict_code: bool = False
 
     def __post_init__(self) -> None:
+        for name in ("n_trials", "seed"):
+            value = getattr(self, name)
+            check(isinstance(value, int) and not isinstance(value, bool), name, f"must be an integer, got {value!r}")
         check(self.n_trials >= 1, "n_trials", f"must be a positive integer, got {self.n_trials}", ">= 1")
         check(self.seed >= 0, "seed", f"must be a non-negative integer, got {self.seed}", ">= 0")
         check(self.tol is None or self.tol >= 0, "tol", f"must be >= 0 or null, got {self.tol}")
@@ -55,6 +61,7 @@ class CampaignConfig:
 
 #: keys that may change on resume without making the stored memory meaningless
 RESUMABLE_KEYS = ("campaign.n_trials", "campaign.tol", "campaign.divergence_factor", "campaign.progress",
-                  "campaign.fault_policy", "campaign.live", "campaign.live_port", "campaign.live_decimation",
+                  "campaign.fault_policy", "campaign.strict_code", "campaign.live", "campaign.live_port",
+                  "campaign.live_decimation",
                   # where the plant runs, not what it is: a run may resume against a rig back on another port
                   "plant.remote", "plant.retries", "plant.timeout_s", "plant.token")

@@ -309,7 +309,11 @@ def _load(cfg: Mapping[str, Any] | str | Path | None, schema: type, key: str) ->
     if isinstance(cfg, str | Path):
         path = Path(cfg)
         if path.is_file():
-            cfg = OmegaConf.load(path)
+            try:
+                cfg = OmegaConf.load(path)
+            except Exception as e:  # yaml's and OmegaConf's parse errors: the file is damaged
+                raise ConfigError(key, f"config file {path} is damaged: not readable YAML "
+                                       f"({str(e).splitlines()[0]})") from None
             if isinstance(cfg, DictConfig) and "defaults" in cfg:
                 cfg = OmegaConf.masked_copy(cfg, [k for k in cfg if k != "defaults"])
         elif isinstance(cfg, str) and path.suffix == "" and "/" not in cfg:

@@ -79,8 +79,12 @@ class RigFingerConfig:
             prefix + "torque_constant_scale",
             f"must be > 0, got {self.torque_constant_scale}",
         )
+        if self.com_m is not None:
+            _numbers(self.com_m, prefix + "com_m", (2,))
+        if self.polygon_m is not None:
+            _numbers(self.polygon_m, prefix + "polygon_m", (-1, 2))
         if self.limits_deg is not None:
-            lim = list(self.limits_deg)
+            lim = list(_numbers(self.limits_deg, prefix + "limits_deg", (2,)))
             check(
                 len(lim) == 2 and lim[0] < lim[1], prefix + "limits_deg", f"needs [min, max] with min < max, got {lim}"
             )
@@ -212,8 +216,14 @@ class ObjectConfig:
 
     def __post_init__(self) -> None:
         check(self.vertices_m is not None, "vertices_m", "is required: the object polygon, CCW, in metres")
+        _numbers(self.vertices_m, "vertices_m", (-1, 2))
         check(self.mass_kg > 0, "mass_kg", f"must be > 0, got {self.mass_kg}")
         check(self.marker_radius_m > 0, "marker_radius_m", "must be > 0")
+        if self.com_m is not None:
+            _numbers(self.com_m, "com_m", (2,))
+        if self.inertia_kgm2 is not None:
+            check(isinstance(self.inertia_kgm2, (int, float)) and self.inertia_kgm2 > 0, "inertia_kgm2",
+                  f"must be a number > 0 or null, got {self.inertia_kgm2!r}")
 
 
 # -------------------------------------------------------------------------------------------------- layouts
@@ -279,6 +289,17 @@ class RigLayout:
         return dataclasses.replace(self, **changes)
 
 
+def _numbers(value: Any, key: str, shape: tuple[int, ...]) -> np.ndarray:
+    """``value`` as a finite float array of ``shape`` (-1: any length), or ConfigError naming ``key``."""
+    try:
+        a = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ConfigError(key, f"needs numbers of shape {shape}, got {value!r:.60}") from None
+    if a.ndim != len(shape) or any(n not in (-1, m) for n, m in zip(shape, a.shape)) or not np.all(np.isfinite(a)):
+        raise ConfigError(key, f"needs finite numbers of shape {shape}, got {value!r:.60}")
+    return a
+
+
 def _finger_layout(cfg: RigFingerConfig, name: str, index: int, key: str) -> FingerLayout:
     if cfg.polygon_m is None:
         L, w = cfg.length_m, cfg.width_m
@@ -286,9 +307,7 @@ def _finger_layout(cfg: RigFingerConfig, name: str, index: int, key: str) -> Fin
     else:
         poly = cfg.polygon_m
     poly = validate_polygon(poly, f"finger {name}")
-    com = centroid(poly) if cfg.com_m is None else np.asarray(cfg.com_m, dtype=float)
-    if com.shape != (2,):
-        raise ConfigError(f"{key}.{name}.com_m", f"needs 2 numbers, got {cfg.com_m}")
+    com = centroid(poly) if cfg.com_m is None else _numbers(cfg.com_m, f"{key}.{name}.com_m", (2,))
     if cfg.inertia_kgm2 <= cfg.mass_kg * float(com @ com):
         raise ConfigError(
             f"{key}.{name}.inertia_kgm2",
@@ -307,7 +326,8 @@ def _finger_layout(cfg: RigFingerConfig, name: str, index: int, key: str) -> Fin
         coulomb=cfg.coulomb_Nm,
         torque_constant_scale=cfg.torque_constant_scale,
         length=float(np.max(poly[:, 0])),
-        limits=None if cfg.limits_deg is None else np.deg2rad(np.asarray(cfg.limits_deg, dtype=float)),
+        limits=None if cfg.limits_deg is None else np.deg2rad(_numbers(cfg.limits_deg, f"{key}.{name}.limits_deg",
+                                                                       (2,))),
     )
 
 
@@ -344,9 +364,7 @@ def object_layout(cfg: ObjectConfig | Any, key: str = "object") -> ObjectLayout:
     v = validate_polygon(cfg.vertices_m, body)
     area = signed_area(v)
     c0 = centroid(v)
-    com = c0 if cfg.com_m is None else np.asarray(cfg.com_m, dtype=float)
-    if com.shape != (2,):
-        raise ConfigError(f"{key}.com_m", f"needs 2 numbers, got {cfg.com_m}")
+    com = c0 if cfg.com_m is None else _numbers(cfg.com_m, f"{key}.com_m", (2,))
     if not point_in_polygon(com, v):
         raise GeometryError(f"body '{body}': the centre of mass {com.tolist()} lies outside the polygon")
     if cfg.inertia_kgm2 is None:
@@ -355,7 +373,7 @@ def object_layout(cfg: ObjectConfig | Any, key: str = "object") -> ObjectLayout:
     else:
         inertia = float(cfg.inertia_kgm2)
         check(inertia > 0, f"{key}.inertia_kgm2", f"must be > 0, got {inertia}")
-    markers = np.zeros((0, 2)) if cfg.markers_m is None else np.asarray(cfg.markers_m, dtype=float).reshape(-1, 2)
+    markers = np.zeros((0, 2)) if cfg.markers_m is None else _numbers(cfg.markers_m, f"{key}.markers_m", (-1, 2))
     for i, m in enumerate(markers):
         if not point_in_polygon(m, v, margin=cfg.marker_radius_m):
             raise GeometryError(
