@@ -31,6 +31,8 @@ def _is_number(x: object) -> bool:
 
 
 SECANT_MEMORIES = ("last_distinct", "last_two")
+#: how a dynamic push and its quasi-static lead are learned (WholeArmLearnerConfig.push_constant)
+PUSH_CONSTANTS = ("merged", "split")
 
 
 @dataclass(frozen=True)
@@ -84,6 +86,10 @@ class WholeArmLearnerConfig:
     #: was refused once has Dtau = 0 and never updates again); "last_distinct" = the latest trial whose torque
     #: at t differs from trial k's (the sample can learn again when its cost changes)
     secant_memory: str = "last_distinct"
+    #: "merged": the dynamic push and the quasi-static lead before it are one learned constant (refused if any
+    #: sample of either refuses it); "split": two constants, the lead bound by its quasi-static range, the push
+    #: only at the samples where the plan's own push obeys the dynamic rule (outside a known range)
+    push_constant: str = "merged"
 
     def __post_init__(self) -> None:
         check(self.kLP >= 0, "kLP", f"learning gain must be >= 0, got {self.kLP}")
@@ -105,6 +111,9 @@ class WholeArmLearnerConfig:
         check(self.dynamic_cost_lag_s >= 0, "dynamic_cost_lag_s", "must be >= 0")
         check(
             self.secant_memory in SECANT_MEMORIES, "secant_memory", repr(self.secant_memory), ", ".join(SECANT_MEMORIES)
+        )
+        check(
+            self.push_constant in PUSH_CONSTANTS, "push_constant", repr(self.push_constant), ", ".join(PUSH_CONSTANTS)
         )
 
 

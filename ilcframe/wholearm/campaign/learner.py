@@ -33,7 +33,12 @@ Torque finger (eqs. 8-9), e_O,k = x_Od - x_O,k from the camera (never the simula
   window, learned by the same secant law on scalars, with the window's cost
   J_w = mean of J(t) over the window and ``dynamic_cost_lag_s`` after it ("window_mean", since the push acts on the
   motion that follows) or J at the window's end + lag ("window_end"); c is kept if it would break the range rule
-  at any sample of the window (inside where the window is quasi-static, outside where it is dynamic).
+  at any sample of the window (inside where the window is quasi-static, outside where it is dynamic). With
+  ``push_constant: split`` the quasi-static lead and the dynamic push are two constants: the lead keeps the
+  quasi-static rule at every sample, the push is bound only at the samples with a known range where the plan's own
+  trial-1 push obeys the dynamic rule (the object in flight has no range; where the planned push itself lies
+  inside the range the rule says nothing the plan did not already break), so a heavier object can get a harder
+  push without tipping it early in the lead.
 
 Memory (every array finite; everything the law needs, so ``update`` is pure and a resume exact):
 ``tau_V`` (N,), ``tau_T`` (N,) the torques of the next trial; ``tau_T_second`` (N,) the plan's trial-2 torque;
@@ -220,6 +225,8 @@ class WholeArmLearner:
     def _windows(self) -> list[slice]:
         """Constant-torque windows: learning segments flagged constant (merged across a mode change inside)."""
         segs = [s for s in self.ref.learning_segments() if self.ref.constant_torque[s.start]]
+        if self.cfg.push_constant == "split":  # one constant per mode: the lead and the push apart
+            return segs
         merged: list[slice] = []
         for s in segs:
             if merged and merged[-1].stop == s.start:
@@ -239,11 +246,13 @@ class WholeArmLearner:
         r, c = self.ref, self.cfg
         rule = RangeRule(r.tau_lo[w], r.tau_hi[w], qs[w], self.tau_limit, c.max_step_Nm)
         ck = tau_k[w.start]
+        binding = self._binding(w, rule, qs)
 
         def whole_window(tau: np.ndarray, cand: np.ndarray) -> np.ndarray:
-            # one constant for the window: refused if any sample of the window refuses it
+            # one constant for the window: refused if any binding sample of the window refuses it
             cand = rule.clip(tau, cand)
-            return np.array([ck]) if rule.violated(np.full(w.stop - w.start, cand[0])).any() else cand
+            refused = rule.violated(np.full(w.stop - w.start, cand[0]))[binding].any() or abs(cand[0]) > self.tau_limit
+            return np.array([ck]) if refused else cand
 
         step = gradient_step_info(
             np.array([ck]),
@@ -261,6 +270,14 @@ class WholeArmLearner:
             eps_tau=c.eps_tau,
         )
         return float(step.tau_next[0])
+
+    def _binding(self, w: slice, rule: RangeRule, qs: np.ndarray) -> np.ndarray:
+        """(n,) bool: the samples of window ``w`` whose range rule binds its constant (module docstring)."""
+        every = np.ones(w.stop - w.start, dtype=bool)
+        if self.cfg.push_constant != "split" or qs[w].all():
+            return every
+        plan_ok = ~rule.violated(np.full(w.stop - w.start, self.ref.tau_T_first[w.start]))
+        return np.where(qs[w], every, plan_ok)
 
     def _check(self, memory: Memory, record: TrialRecord) -> None:
         digest = memory.get("reference_digest")

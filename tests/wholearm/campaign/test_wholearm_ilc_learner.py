@@ -173,6 +173,54 @@ def test_constant_window_learns_one_number(make_reference):
     assert np.ptp(out[20:40]) == 0
 
 
+def _lead_and_push(make_reference, push_lo, push_hi):
+    """Lead 20..29 (quasi-static, range [0, 0.8]) and push 30..39 (dynamic, range as given) at 0.5 / 0.6 N m."""
+    n = 60
+    mode = np.zeros(n, dtype=int)
+    mode[30:40] = DYNAMIC
+    const = np.zeros(n, dtype=bool)
+    const[20:40] = True
+    lo, hi = np.zeros(n), np.ones(n)
+    hi[20:30] = 0.8
+    lo[30:40], hi[30:40] = push_lo, push_hi
+    tau1, tau2 = np.full(n, 0.5), np.full(n, 0.5)
+    tau2[20:40] = 0.6
+    return make_reference(n=n, switch_at=None, mode=mode, constant=const, lo=lo, hi=hi, tau1=tau1, tau2=tau2)
+
+
+@pytest.mark.parametrize("push_constant", ["merged", "split"])
+def test_split_push_constant_learns_the_push_apart_from_its_lead(make_reference, push_constant):
+    # the cost halved as the constant went 0.5 -> 0.6: the secant asks for 0.6 + 0.13 (0.5 / 1) / (0.1 / 0.5) = 0.925
+    push_lo = np.r_[np.full(3, np.nan), np.full(3, -1.0), np.zeros(4)]  # in flight; below the push; around it
+    push_hi = np.r_[np.full(3, np.nan), np.full(3, 0.2), np.ones(4)]
+    ref = _lead_and_push(make_reference, push_lo, push_hi)
+    lrn = WholeArmLearner(cfg(dynamic_cost_lag_s=0.05, push_constant=push_constant), ref, 7.0)
+    J1, J2 = np.ones(ref.n), np.full(ref.n, 0.5)
+    out = lrn.torque_update(ref.tau_T_second, ref.tau_T_first, ref.tau_T_first, J2, J1, J1)
+    assert np.all(out[20:30] == 0.6)  # the lead: 0.925 leaves its quasi-static range [0, 0.8]
+    if push_constant == "merged":  # one constant: the lead's refusal (and the NaN samples) freeze the push too
+        assert np.all(out[30:40] == 0.6)
+    else:  # bound only at 33..35, where the plan's 0.5 lies outside the range and 0.925 does too
+        np.testing.assert_allclose(out[30:40], 0.925, rtol=1e-12)
+
+
+def test_split_push_constant_is_refused_where_it_enters_a_binding_range(make_reference):
+    push_lo = np.r_[np.full(3, np.nan), np.full(3, 0.9), np.zeros(4)]  # 33..35: the plan's 0.5 outside, 0.925 in
+    push_hi = np.r_[np.full(3, np.nan), np.full(3, 1.0), np.ones(4)]
+    ref = _lead_and_push(make_reference, push_lo, push_hi)
+    lrn = WholeArmLearner(cfg(dynamic_cost_lag_s=0.05, push_constant="split"), ref, 7.0)
+    J1, J2 = np.ones(ref.n), np.full(ref.n, 0.5)
+    out = lrn.torque_update(ref.tau_T_second, ref.tau_T_first, ref.tau_T_first, J2, J1, J1)
+    assert np.all(out[30:40] == 0.6)
+
+
+def test_push_constant_must_be_known():
+    from ilcframe.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="push_constant"):
+        cfg(push_constant="apart")
+
+
 def test_update_is_pure_and_checks_the_reference(make_reference):
     ref = make_reference()
     lrn = WholeArmLearner(cfg(), ref, 7.0)
