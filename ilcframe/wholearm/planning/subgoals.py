@@ -74,6 +74,33 @@ class Subgoal:
 
 
 @dataclass
+class Outcomes:
+    """What the expansions of one subgoal did: start failures by reason, and per motion made (event, detail,
+    turn of the object toward the goal orientation in rad, < 0 away from it)."""
+
+    starts: Counter = field(default_factory=Counter)
+    motions: list[tuple[str, str, float]] = field(default_factory=list)
+
+
+#: start failures in words (the diagnosis of a failed search)
+START_REASONS = {
+    "equilibrium": "no torque of the torque finger holds the object there (eqs. 2-3: empty range)",
+    "singular": "eq. 1 does not determine the motion with the kept contacts",
+    "release_closes": "a contact to be released would close instead of opening",
+    "fewer_than_3_contacts": "too few closed contacts to keep (eq. 1 needs 4)",
+    "torque_finger_free": "the torque finger does not touch the object",
+    "sim_torque_finger_free": "the torque finger does not touch the object (no push possible)",
+    "joint_limit": "a joint is at its stop",
+    "links_collide": "the links touch each other",
+    "duplicate": "the motion only reached an existing subgoal",
+    "sim_no_change": "a simulated push or release did not move the object",
+    "sim_unprojectable": "a simulated push or release ended in no closable contact state",
+}
+#: motion events that end a motion without a constraint blocking it
+FREE_EVENTS = ("travel", "goal", "contact_made", "dynamic", "caging")
+
+
+@dataclass
 class Network:
     """The grown network and what the search did."""
 
@@ -335,6 +362,7 @@ class SubgoalSearch:
         events: Counter = Counter()
         failures: Counter = Counter()
         expansions = 0
+        self.outcomes: dict[int, Outcomes] = {}  # per expanded subgoal: how its motions ended or failed to start
         goal_index = 0 if root.goal_distance <= 1 and self.min_switches == 0 else None
         while goal_index is None:
             if (
@@ -353,33 +381,14 @@ class SubgoalSearch:
                 node = near[int(rng.choice(len(near), p=w / w.sum()))]
             else:
                 node = nodes[int(rng.integers(len(nodes)))]
-            if not biased and rng.random() < cfg.sim_probability:
-                action = self.draw_sim(node, rng, failures)
-                if action is None:
-                    continue
-                motion = self.sim.run(node.q, self.closed(node), action)
-                events[motion.event] += 1
-                if motion.event not in SIM_KINDS.values():
-                    failures[motion.event] += 1
-                    continue
-                if motion.travel < 1e-3:
-                    failures["sim_no_change"] += 1
-                    continue
-                V = action.V
-            else:
-                drawn = (self.draw_goal_motion(node, rng) if biased else None) or self.draw_motion(
-                    node, rng, failures
-                )
-                if drawn is None:
-                    continue
-                kept, sign, travel = drawn
-                motion = self.follower.follow(kept, node.q, sign, travel, self.goal)
-                events[motion.event] += 1
-                if motion.travel < 10 * self.follower.s.event_tol_rad:
-                    failures[f"no_travel_{motion.event}"] += 1
-                    continue
-                V = kept.V
-            sub = self.make_subgoal(len(nodes), motion.q_end, node, motion.event, V, motion)
+            tally = self.outcomes.setdefault(node.index, Outcomes())
+            before = Counter(failures)
+            motion = self._expand(node, biased, rng, failures, events)
+            tally.starts.update(failures - before)
+            if motion is None:
+                continue
+            tally.motions.append(self._outcome(node, motion))
+            sub = self.make_subgoal(len(nodes), motion.q_end, node, motion.event, motion.V, motion)
             if self._duplicate(sub, nodes):
                 failures["duplicate"] += 1
                 continue
@@ -396,6 +405,46 @@ class SubgoalSearch:
             net.elapsed_s,
         )
         return net
+
+    def _expand(
+        self, node: Subgoal, biased: bool, rng: np.random.Generator, failures: Counter, events: Counter
+    ) -> Motion | SimMotion | None:
+        """One expansion of ``node``: a motion that makes a new subgoal, or None (why: in ``failures``)."""
+        cfg = self.cfg
+        if not biased and rng.random() < cfg.sim_probability:
+            action = self.draw_sim(node, rng, failures)
+            if action is None:
+                return None
+            motion = self.sim.run(node.q, self.closed(node), action)
+            events[motion.event] += 1
+            if motion.event not in SIM_KINDS.values():
+                failures[motion.event] += 1
+                return None
+            if motion.travel < 1e-3:
+                failures["sim_no_change"] += 1
+                return None
+            return motion
+        drawn = (self.draw_goal_motion(node, rng) if biased else None) or self.draw_motion(node, rng, failures)
+        if drawn is None:
+            return None
+        kept, sign, travel = drawn
+        motion = self.follower.follow(kept, node.q, sign, travel, self.goal)
+        events[motion.event] += 1
+        if motion.travel < 10 * self.follower.s.event_tol_rad:
+            failures[f"no_travel_{motion.event}"] += 1
+            self.outcomes.setdefault(node.index, Outcomes()).motions.append(self._outcome(node, motion))
+            return None
+        return motion
+
+    def _outcome(self, node: Subgoal, motion: Motion | SimMotion) -> tuple[str, str, float]:
+        """(event, detail, turn of the object toward the goal orientation (rad, < 0: away)) of one motion."""
+        want = self.goal.pose[2] - node.q[4]
+        want = (want + np.pi) % (2 * np.pi) - np.pi
+        turned = float(motion.q_end[4] - node.q[4])
+        detail = getattr(motion, "detail", "") if motion.event in (*BLOCKING_EVENTS, "slide_off") else ""
+        if isinstance(motion, Motion) and motion.event == "slide_off":
+            detail = f"kept contact {detail} reached its edge's end"
+        return motion.event, detail, float(np.sign(want)) * turned
 
     # ------------------------------------------------------------------------------------------ diagnostics
     def failure_message(self, net: Network) -> str:
@@ -428,6 +477,7 @@ class SubgoalSearch:
             f"{[f.label() for f in best.touching]}.",
             f"blocking constraints along the motions: {blocking or 'none'}; motions out of the 5 subgoals "
             f"nearest the goal ended by {dict(children) or 'nothing (no startable motion)'}.",
+            self.progress_diagnosis(near),
         ]
         if reached_but_few_swaps:
             lines.append(
@@ -439,3 +489,45 @@ class SubgoalSearch:
             "raise planner.search budgets, try another planner.search.seed, or relax the goal tolerances."
         )
         return "\n".join(lines)
+
+    def progress_diagnosis(self, near: list[Subgoal]) -> str:
+        """Why the search made no progress from the subgoals ``near`` the goal: which constraint stopped the
+        motions that turned the object toward the goal orientation, and why the others could not start."""
+        starts: Counter = Counter()
+        motions: list[tuple[str, str, float]] = []
+        for n in near:
+            o = self.outcomes.get(n.index)
+            if o is not None:
+                starts.update({k: v for k, v in o.starts.items() if not k.startswith("no_travel_")})
+                motions.extend(o.motions)
+        best = near[0]
+        need = self.goal.pose[2] - best.q[4]
+        need = (need + np.pi) % (2 * np.pi) - np.pi
+        direction = "counter-clockwise" if need > 0 else "clockwise"
+        where = ", ".join(f"#{n.index}" for n in near)
+        if not motions and not starts:
+            return f"why: the subgoals nearest the goal ({where}) were never expanded; raise the budgets."
+        toward = [m for m in motions if m[2] > np.deg2rad(0.05)]
+        stops = Counter(
+            f"{ev} ({det})" if det else ev for ev, det, turn in motions if turn > -1e-9 and ev not in FREE_EVENTS
+        )
+        start_text = "; ".join(f"{START_REASONS.get(k, k)} x{v}" for k, v in starts.most_common(3))
+        stop_text = ", ".join(f"{k} x{v}" for k, v in stops.most_common(3))
+        furthest = max((m[2] for m in toward), default=0.0)
+        if not toward:
+            head = (
+                f"why: no motion from the subgoals nearest the goal ({where}) turns the object {direction} "
+                f"(toward the goal, {np.rad2deg(abs(need)):.1f} deg still to turn)"
+            )
+        else:
+            head = (
+                f"why: from the subgoals nearest the goal ({where}) {len(toward)} of {len(motions)} motions turned "
+                f"the object {direction} toward the goal, at most {np.rad2deg(furthest):.1f} deg of the "
+                f"{np.rad2deg(abs(need)):.1f} deg still to turn"
+            )
+        parts = [head]
+        if stop_text:
+            parts.append(f"stopped by {stop_text}")
+        if start_text:
+            parts.append(f"motions that could not start there: {start_text}")
+        return "; ".join(parts) + "."

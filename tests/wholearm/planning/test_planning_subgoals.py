@@ -60,7 +60,7 @@ def test_infeasible_task_explains_what_was_explored(make_task, make_planner):
     task = make_task("asym_hexagon")
     far = dataclasses.replace(task, goal=dataclasses.replace(task.goal, tilt_deg=-45.0))
     cfg = make_planner(0)
-    cfg = dataclasses.replace(cfg, search=dataclasses.replace(cfg.search, max_expansions=40))
+    cfg = dataclasses.replace(cfg, search=dataclasses.replace(cfg.search, max_expansions=40, max_time_s=300.0))
     with pytest.raises(InfeasiblePlanError) as e:
         search(setup_task(far), cfg)
     msg = str(e.value)
@@ -75,6 +75,10 @@ def test_infeasible_task_explains_what_was_explored(make_task, make_planner):
         "raise planner.search budgets",
     ):
         assert part in msg, part
+    # the named reason: the turn still needed (clockwise, toward -45 deg) and what stopped or refused the motions
+    why = next(line for line in msg.splitlines() if line.startswith("why:"))
+    assert "clockwise" in why and "deg still to turn" in why
+    assert "stopped by" in why or "could not start there" in why
 
 
 def test_goal_at_the_start_is_a_config_error(make_task, make_planner):
