@@ -20,7 +20,7 @@ import numpy as np
 from ilcframe.signals import TrialRecord
 from ilcframe.wholearm.campaign.config import TrialConfig
 from ilcframe.wholearm.campaign.learner import OBJECT_ERROR, VELOCITY_ERROR
-from ilcframe.wholearm.campaign.reference import MODES, Reference
+from ilcframe.wholearm.campaign.reference import DYNAMIC, MODES, Reference, true_runs
 from ilcframe.wholearm.campaign.trial import CONTACT_BODIES, TrialData
 
 METRICS = {
@@ -33,6 +33,8 @@ METRICS = {
     "final_orientation_error_rad": "absolute final orientation error from the goal, rad",
     "camera_valid_fraction": "fraction of camera frames with a valid pose",
     "rms_torque_feedforward_Nm": "RMS of the torque finger's applied torque tau_T, N m",
+    "push_torque_Nm": "the first dynamic push's constant torque tau_T (plans with a push only), N m",
+    "push_lead_torque_Nm": "the constant torque of the quasi-static lead before it (plans with a push only), N m",
 }
 PRIMARY = "rms_object_position_error_m"
 
@@ -56,6 +58,19 @@ def pose_error(desired: np.ndarray, actual: np.ndarray) -> np.ndarray:
 def _rms(x: np.ndarray) -> float:
     x = x[np.isfinite(x)]
     return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
+
+
+def push_constants(ref: Reference, tau_T: np.ndarray) -> dict[str, float]:
+    """The torques of the first constant-torque window that holds a dynamic push: its dynamic part and its
+    quasi-static lead (the lead's key only if it has one); {} for a plan without a push."""
+    for w in true_runs(ref.constant_torque):
+        dyn = np.flatnonzero(ref.mode[w] == DYNAMIC)
+        if dyn.size:
+            out = {"push_torque_Nm": float(tau_T[w.start + dyn[0]])}
+            if dyn[0] > 0:
+                out["push_lead_torque_Nm"] = float(tau_T[w.start])
+            return out
+    return {}
 
 
 def build_record(ref: Reference, d: TrialData, memory_tau: tuple[np.ndarray, np.ndarray], trial: TrialConfig):
@@ -84,6 +99,7 @@ def build_record(ref: Reference, d: TrialData, memory_tau: tuple[np.ndarray, np.
         "final_orientation_error_rad": float(abs(goal_err[2])),
         "camera_valid_fraction": d.n_valid_frames / d.n_frames if d.n_frames else 0.0,
         "rms_torque_feedforward_Nm": _rms(memory_tau[1]),
+        **push_constants(ref, memory_tau[1]),
     }
     nan_after = np.arange(ref.n) >= n
     e_V_enc = np.where(nan_after, np.nan, e_V_enc)

@@ -1,0 +1,34 @@
+"""The per-trial push metrics (docs/wholearm_roll.md): the dynamic push's constant and its lead's, read off the
+torque finger's feedforward at the first constant-torque window that holds a dynamic part."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ilcframe.wholearm.campaign.record import push_constants
+from ilcframe.wholearm.campaign.reference import DYNAMIC
+
+
+def test_push_and_lead_constants_are_read_from_their_window(make_reference):
+    n = 60
+    mode = np.zeros(n, dtype=int)
+    mode[30:40] = DYNAMIC
+    const = np.zeros(n, dtype=bool)
+    const[20:40] = True
+    ref = make_reference(n=n, switch_at=None, mode=mode, constant=const)
+    tau = np.linspace(0.0, 0.59, n)
+    tau[20:30], tau[30:40] = 0.21, 0.34  # a split window: lead and push learned apart
+    assert push_constants(ref, tau) == {"push_torque_Nm": 0.34, "push_lead_torque_Nm": 0.21}
+
+
+def test_a_push_without_lead_and_a_plan_without_push(make_reference):
+    n = 40
+    mode = np.zeros(n, dtype=int)
+    mode[10:20] = DYNAMIC
+    const = np.zeros(n, dtype=bool)
+    const[10:20] = True
+    tau = np.full(n, 0.3)
+    assert push_constants(make_reference(n=n, switch_at=None, mode=mode, constant=const), tau) == {
+        "push_torque_Nm": 0.3
+    }
+    assert push_constants(make_reference(n=n, switch_at=None), tau) == {}
