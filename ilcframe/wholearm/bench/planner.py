@@ -8,6 +8,12 @@ and in one with the object twice as heavy (``--mismatch-mass``), and the final o
 pose are summarised. One JSON line per task with the success rate, the time statistics and the open-loop
 figures, and (``--per-seed``) one per run. Targets: every plan in under 30 s, success rate >= 90 %. Wall times
 on a shared machine are noisy.
+
+``--suite random`` instead plans the seeded random tasks of :mod:`ilcframe.wholearm.random_tasks` (``--random-tilts``
+tilts on the default rig, ``--random-rolls`` rolls on the stop rig, objects drawn from ``--random-seed``), one
+planner seed each, and prints per task whether it planned and, for a failure, the planner's diagnosis (its "why:"
+line: which constraint blocks progress from the subgoals nearest the goal), then one summary line: plan success,
+time, and the share of the suite that planned or failed with a named reason.
 """
 
 from __future__ import annotations
@@ -69,6 +75,7 @@ def bench_task(
                     success=False,
                     wall_s=round(wall, 3),
                     reason=str(e).splitlines()[0],
+                    why=why_line(str(e)),
                 )
             continue
         wall = time.perf_counter() - t0
@@ -149,9 +156,58 @@ def bench_task(
     )
 
 
+def why_line(message: str) -> str | None:
+    """The planner's named reason of a failed search (its "why:" line), None if it has none."""
+    return next((x[len("why: ") :] for x in message.splitlines() if x.startswith("why: ")), None)
+
+
+def bench_random(seed: int, n_tilt: int, n_roll: int, planner: str) -> None:
+    """The random suite (module docstring): one line per task, one summary line."""
+    from ilcframe.wholearm.random_tasks import random_suite
+
+    suite = random_suite(seed, n_tilt, n_roll)
+    cfg = _planner(planner, 0)
+    rows = []
+    for rt in suite:
+        t0 = time.perf_counter()
+        row = dict(task=rt.task.name, kind=rt.kind, rig=rt.rig, vertices=len(rt.object_section["vertices_m"]))
+        try:
+            b = plan_task(rt.task, cfg, None, rt.object_section)
+            row.update(success=True, switches=b.info["n_switches"], modes=sorted(set(b.plan.mode_names())))
+        except InfeasiblePlanError as e:
+            row.update(success=False, reason=str(e).splitlines()[0], why=why_line(str(e)))
+        row["wall_s"] = round(time.perf_counter() - t0, 3)
+        rows.append(row)
+        emit("planner_random_task", **row)
+    ok = [r for r in rows if r["success"]]
+    named = [r for r in rows if not r["success"] and r.get("why")]
+    emit(
+        "planner_random",
+        seed=seed,
+        planner=planner,
+        tasks=len(rows),
+        tilts=n_tilt,
+        rolls=n_roll,
+        success_rate=round(len(ok) / max(len(rows), 1), 3),
+        success_tilt=sum(r["success"] for r in rows if r["kind"] == "tilt"),
+        success_roll=sum(r["success"] for r in rows if r["kind"] == "roll"),
+        failed_with_named_reason=len(named),
+        planned_or_named_rate=round((len(ok) + len(named)) / max(len(rows), 1), 3),
+        wall_s_mean_success=round(float(np.mean([r["wall_s"] for r in ok])), 3) if ok else None,
+        wall_s_mean=round(float(np.mean([r["wall_s"] for r in rows])), 3) if rows else None,
+        target_planned_or_named_rate=0.8,
+    )
+
+
 def main(argv: list[str]) -> None:
     ap = argparse.ArgumentParser(prog="python -m ilcframe.bench planner", description=__doc__.splitlines()[0])
-    ap.add_argument("--tasks", default="asym_hexagon,regular_hexagon", help="comma-separated conf/task names")
+    ap.add_argument(
+        "--tasks", default="asym_hexagon,regular_hexagon,asym_hexagon_roll", help="comma-separated conf/task names"
+    )
+    ap.add_argument("--suite", choices=("tasks", "random"), default="tasks", help="the named tasks or random ones")
+    ap.add_argument("--random-seed", type=int, default=0, help="--suite random: the objects' generator seed")
+    ap.add_argument("--random-tilts", type=int, default=10, help="--suite random: tilt tasks on the default rig")
+    ap.add_argument("--random-rolls", type=int, default=10, help="--suite random: roll tasks on the stop rig")
     ap.add_argument("--seeds", type=int, default=20)
     ap.add_argument("--planner", default="default", help="conf/planner name")
     ap.add_argument("--per-seed", action="store_true", help="also print one line per run")
@@ -161,6 +217,9 @@ def main(argv: list[str]) -> None:
     )
     args = ap.parse_args(argv)
     logging.getLogger("ilcframe").setLevel(logging.WARNING)
+    if args.suite == "random":
+        bench_random(args.random_seed, args.random_tilts, args.random_rolls, args.planner)
+        return
     for name in args.tasks.split(","):
         bench_task(
             name.strip(), args.seeds, args.planner, args.per_seed, not args.no_open_loop, args.mismatch_mass
