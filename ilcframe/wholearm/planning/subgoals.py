@@ -95,6 +95,8 @@ START_REASONS = {
     "duplicate": "the motion only reached an existing subgoal",
     "sim_no_change": "a simulated push or release did not move the object",
     "sim_unprojectable": "a simulated push or release ended in no closable contact state",
+    "sim_start": "the simulated rig cannot be set to the subgoal (bodies overlap or a joint is past its stop)",
+    "not_settled": "a simulated push or release left the object moving",
 }
 #: motion events that end a motion without a constraint blocking it
 FREE_EVENTS = ("travel", "goal", "contact_made", "dynamic", "caging")
@@ -441,7 +443,7 @@ class SubgoalSearch:
         want = self.goal.pose[2] - node.q[4]
         want = (want + np.pi) % (2 * np.pi) - np.pi
         turned = float(motion.q_end[4] - node.q[4])
-        detail = getattr(motion, "detail", "") if motion.event in (*BLOCKING_EVENTS, "slide_off") else ""
+        detail = getattr(motion, "detail", "") if motion.event in ("joint_limit", "slide_off") else ""
         if isinstance(motion, Motion) and motion.event == "slide_off":
             detail = f"kept contact {detail} reached its edge's end"
         return motion.event, detail, float(np.sign(want)) * turned
