@@ -60,11 +60,12 @@ def _rms(x: np.ndarray) -> float:
     return float(np.sqrt(np.mean(x**2))) if x.size else float("nan")
 
 
-def push_constants(ref: Reference, tau_T: np.ndarray) -> dict[str, float]:
-    """The torques of the first constant-torque window that holds a dynamic push: its dynamic part and its
-    quasi-static lead (the lead's key only if it has one); {} for a plan without a push."""
-    for w in true_runs(ref.constant_torque):
-        dyn = np.flatnonzero(ref.mode[w] == DYNAMIC)
+def push_constants(mode: np.ndarray, constant: np.ndarray, tau_T: np.ndarray) -> dict[str, float]:
+    """The torques (from tau_T (N,)) of the first constant-torque window (``constant`` (N,) bool) that holds a
+    dynamic push (``mode`` (N,)): its dynamic part and its quasi-static lead (the lead's key only if it has one);
+    {} for a plan without a push."""
+    for w in true_runs(constant):
+        dyn = np.flatnonzero(mode[w] == DYNAMIC)
         if dyn.size:
             out = {"push_torque_Nm": float(tau_T[w.start + dyn[0]])}
             if dyn[0] > 0:
@@ -99,7 +100,7 @@ def build_record(ref: Reference, d: TrialData, memory_tau: tuple[np.ndarray, np.
         "final_orientation_error_rad": float(abs(goal_err[2])),
         "camera_valid_fraction": d.n_valid_frames / d.n_frames if d.n_frames else 0.0,
         "rms_torque_feedforward_Nm": _rms(memory_tau[1]),
-        **push_constants(ref, memory_tau[1]),
+        **push_constants(ref.mode, ref.constant_torque, memory_tau[1]),
     }
     nan_after = np.arange(ref.n) >= n
     e_V_enc = np.where(nan_after, np.nan, e_V_enc)

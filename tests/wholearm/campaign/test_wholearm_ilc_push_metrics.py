@@ -18,7 +18,7 @@ def test_push_and_lead_constants_are_read_from_their_window(make_reference):
     ref = make_reference(n=n, switch_at=None, mode=mode, constant=const)
     tau = np.linspace(0.0, 0.59, n)
     tau[20:30], tau[30:40] = 0.21, 0.34  # a split window: lead and push learned apart
-    assert push_constants(ref, tau) == {"push_torque_Nm": 0.34, "push_lead_torque_Nm": 0.21}
+    assert push_constants(ref.mode, ref.constant_torque, tau) == {"push_torque_Nm": 0.34, "push_lead_torque_Nm": 0.21}
 
 
 def test_a_push_without_lead_and_a_plan_without_push(make_reference):
@@ -28,7 +28,5 @@ def test_a_push_without_lead_and_a_plan_without_push(make_reference):
     const = np.zeros(n, dtype=bool)
     const[10:20] = True
     tau = np.full(n, 0.3)
-    assert push_constants(make_reference(n=n, switch_at=None, mode=mode, constant=const), tau) == {
-        "push_torque_Nm": 0.3
-    }
-    assert push_constants(make_reference(n=n, switch_at=None), tau) == {}
+    assert push_constants(mode, const, tau) == {"push_torque_Nm": 0.3}
+    assert push_constants(np.zeros(n, dtype=int), np.zeros(n, dtype=bool), tau) == {}
