@@ -524,8 +524,8 @@ class SubgoalSearch:
         else:
             head = (
                 f"why: from the subgoals nearest the goal ({where}) {len(toward)} of {len(motions)} motions turned "
-                f"the object {direction} toward the goal, at most {np.rad2deg(furthest):.1f} deg of the "
-                f"{np.rad2deg(abs(need)):.1f} deg still to turn"
+                f"the object {direction} toward the goal, at most {np.rad2deg(furthest):.1f} deg (the closest "
+                f"subgoal is {np.rad2deg(abs(need)):.1f} deg from the goal orientation)"
             )
         parts = [head]
         if stop_text:

@@ -77,7 +77,7 @@ def test_infeasible_task_explains_what_was_explored(make_task, make_planner):
         assert part in msg, part
     # the named reason: the turn still needed (clockwise, toward -45 deg) and what stopped or refused the motions
     why = next(line for line in msg.splitlines() if line.startswith("why:"))
-    assert "clockwise" in why and "deg still to turn" in why
+    assert "clockwise" in why and ("deg still to turn" in why or "deg from the goal orientation" in why)
     assert "stopped by" in why or "could not start there" in why
 
 
