@@ -528,6 +528,13 @@ class SubgoalSearch:
                 f"subgoal is {np.rad2deg(abs(need)):.1f} deg from the goal orientation)"
             )
         parts = [head]
+        pos_err, ang_err = self.goal.error(best.q)
+        if pos_err > self.goal.tol_p and ang_err <= self.goal.tol_o:
+            off = [f.label() for f in best.touching if f.finger is None]
+            parts.append(
+                f"the closest subgoal has the goal orientation but lies {pos_err * 1e3:.1f} mm off, touching the "
+                f"environment at {off or 'nothing'}"
+            )
         if stop_text:
             parts.append(f"stopped by {stop_text}")
         if start_text:
