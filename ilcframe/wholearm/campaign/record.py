@@ -36,6 +36,8 @@ METRICS = {
     "push_torque_Nm": "the first dynamic push's constant torque tau_T (plans with a push only), N m",
     "push_lead_torque_Nm": "the constant torque of the quasi-static lead before it (plans with a push only), N m",
 }
+#: metrics only a plan with a dynamic push has
+PUSH_METRICS = ("push_torque_Nm", "push_lead_torque_Nm")
 PRIMARY = "rms_object_position_error_m"
 
 POSE = ["x", "y", "theta"]

@@ -20,7 +20,7 @@ from ilcframe.runner.manager import TrialManager
 from ilcframe.runner.memory import MemoryStore
 from ilcframe.runner.seeding import trial_rng
 from ilcframe.wholearm.campaign.learner import OBJECT_ERROR
-from ilcframe.wholearm.campaign.record import METRICS
+from ilcframe.wholearm.campaign.record import METRICS, PUSH_METRICS
 
 FAST = [
     "experiment=wholearm_asym_hexagon",
@@ -65,7 +65,7 @@ def test_open_loop_misses_the_goal_and_learning_removes_most_of_the_error(exp):
     assert final[0] > 0.01
     assert errs[-1] < 0.4 * errs[0]
     assert final[-1] < 0.5 * final[0]
-    assert set(rec.metrics) == set(METRICS)
+    assert set(rec.metrics) == set(METRICS) - set(PUSH_METRICS)  # the push reference has no dynamic push
 
 
 def test_nominal_rig_with_stiff_servo_follows_the_plan_open_loop():
