@@ -6,19 +6,15 @@
 # floor. The object lands on edge 3 with edge 2 against the stop's corner: origin x = 0.0328 m (measured from the
 # geometry: edge 2 meets (0, 0.01) there). The paper's plan swaps the control modes three times; so must this one.
 # Lengths m, angles deg as named.
+defaults:
+  - /schema/wholearm@_here_: task
+  - _self_
 name: asym_hexagon_roll
 rig: two_finger_stop_left
 object: asym_hexagon
 initial:
-  rest_edge: 4
   x_m: 0.0184
 goal:
   rest_edge: 3             # the next edge: a 63.8 deg counter-clockwise roll about vertex 4
   x_m: 0.0128
-  tilt_deg: 0.0
-  tol_position_m: 0.005
-  tol_orientation_deg: 2.0
   min_mode_switches: 3     # the paper's seed-001 plan: three swaps
-initial_velocity_finger: left
-duration_s: 6.01
-dt_s: 0.01
