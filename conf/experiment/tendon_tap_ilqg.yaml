@@ -5,8 +5,6 @@ defaults:
   - /tendon_finger: default
   - /schema/tendon@task: task
   - /schema/tendon@sim: sim
-  - /schema/tendon@ilc: ilc
-  - /schema/tendon@plant: plant
   - /schema/tendon@controller: ilqg
   - _self_
 

@@ -6,8 +6,6 @@ defaults:
   - /tendon_finger: default
   - /schema/tendon@task: task
   - /schema/tendon@sim: sim
-  - /schema/tendon@ilc: ilc
-  - /schema/tendon@plant: plant
   - /schema/tendon@controller: mppi
   - _self_
 

@@ -14,15 +14,15 @@ import logging
 import os
 import time
 from collections.abc import Mapping
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 import zmq
 
-from ilcframe.errors import ConfigError, PlantError, PlantLostError, PlantRefusedError
+from ilcframe.errors import PlantError, PlantLostError, PlantRefusedError
 from ilcframe.plant.codec import ProtocolError, decode, encode
 from ilcframe.plant.contract import Observer, PlantOutput
+from ilcframe.plant.link import PlantLink, parse_address
 from ilcframe.signals import CameraFrame
 
 log = logging.getLogger(__name__)
@@ -30,38 +30,6 @@ log = logging.getLogger(__name__)
 #: errors after which the plant has not moved and a request makes no sense to repeat
 REFUSALS = ("inputs", "dtype", "shape", "non_finite", "limit", "reference", "unauthorized", "version",
             "experiment", "bad_request")
-
-
-@dataclass(frozen=True)
-class PlantLink:
-    """How to reach a plant: the ``plant`` section's ``remote``, ``retries``, ``timeout_s``, ``token``."""
-
-    remote: str | None = None
-    retries: int = 0
-    timeout_s: float = 10.0
-    token: str | None = None
-
-    def __post_init__(self) -> None:
-        if self.remote is not None:
-            parse_address(self.remote)
-        if isinstance(self.retries, bool) or not isinstance(self.retries, int) or self.retries < 0:
-            raise ConfigError("plant.retries", f"must be an integer >= 0, got {self.retries!r}")
-        if not isinstance(self.timeout_s, (int, float)) or not self.timeout_s > 0:
-            raise ConfigError("plant.timeout_s", f"must be > 0 s, got {self.timeout_s!r}")
-
-    @classmethod
-    def from_section(cls, section: Mapping[str, Any] | None) -> PlantLink:
-        s = dict(section or {})
-        token = s.get("token") or os.environ.get("ILCFRAME_PLANT_TOKEN") or None
-        return cls(s.get("remote"), s.get("retries", 0), s.get("timeout_s", 10.0), token)
-
-
-def parse_address(remote: Any) -> tuple[str, int]:
-    """HOST:PORT -> (host, port)."""
-    host, sep, port = str(remote).rpartition(":")
-    if not sep or not host or not port.isdigit() or not 0 < int(port) < 65536:
-        raise ConfigError("plant.remote", f"must be HOST:PORT, got {remote!r}", "e.g. 127.0.0.1:5555")
-    return host.strip("[]"), int(port)
 
 
 class PlantClient:

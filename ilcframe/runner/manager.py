@@ -234,6 +234,9 @@ def _campaign_experiment(container: dict[str, Any]) -> Experiment:
     cfg = OmegaConf.create(container)
     camp = typed_section(cfg.get("campaign"), CampaignConfig, "campaign")
     plant = container.get("plant")
+    from ilcframe.plant.link import PlantLink
+
+    PlantLink.from_section(plant if isinstance(plant, dict) else None)  # the link keys are checked in process too
     if not isinstance(plant, dict) or plant.get("remote") is None:
         exp = build_experiment(cfg)
     else:
