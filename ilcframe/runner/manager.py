@@ -236,7 +236,10 @@ def _campaign_experiment(container: dict[str, Any]) -> Experiment:
     plant = container.get("plant")
     from ilcframe.plant.link import PlantLink
 
-    PlantLink.from_section(plant if isinstance(plant, dict) else None)  # the link keys are checked in process too
+    if plant is not None and not isinstance(plant, dict):
+        raise ConfigError("plant", f"must be a mapping of keys, got {plant!r:.60}",
+                          "remote, retries, timeout_s, token and the experiment's own plant keys")
+    PlantLink.from_section(plant)  # the link keys are checked in process too
     if not isinstance(plant, dict) or plant.get("remote") is None:
         exp = build_experiment(cfg)
     else:

@@ -89,8 +89,8 @@ FOUND = [
     ("wholearm_asym_hexagon", "task.object=regular_hexagon", "task.object"),
     ("tendon_tap_mppi", "controller.step_size=nan", "controller.step_size"),
     ("tendon_tap_ilqg", "controller.tol_rel=nan", "controller.tol_rel"),
-    ("tendon_tap_ilqg", "finger.mcp_offset_deg=nan", "finger.mcp_offset_deg"),
-    ("tendon_tap_ilqg", "finger.posture.fdp_y=[nan,7.5,2.97]", "finger.posture.fdp_y[0]"),
+    ("tendon_tap_ilqg", "tendon_finger.mcp_offset_deg=nan", "tendon_finger.mcp_offset_deg"),
+    ("tendon_tap_ilqg", "tendon_finger.posture.fdp_y=[nan,7.5,2.97]", "tendon_finger.posture.fdp_y[0]"),
 ]
 
 
@@ -102,8 +102,7 @@ def target(name: str) -> fuzz.Target:
 @pytest.mark.parametrize(("experiment", "override", "key"), FOUND)
 def test_issue_cases_are_config_errors(experiment, override, key) -> None:
     t = target(experiment)
-    if override.split("=")[0].split(".")[0] not in t.sections and "." in override.split("=")[0]:
-        pytest.skip(f"{experiment} has no section for {override} (renamed?)")
+    assert override.split("=")[0].split(".")[0] in t.sections, f"{experiment} has no section for {override}"
     outcome = t.build(fuzz.Case(experiment, override, key, "nan" in override), 30.0)
     assert outcome.kind == "rejected", outcome
     assert f"config key '{key}" in outcome.detail, outcome.detail
