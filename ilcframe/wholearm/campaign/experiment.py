@@ -45,7 +45,7 @@ from ilcframe.wholearm.campaign.mismatch import true_layouts, true_markers
 from ilcframe.wholearm.campaign.plan import PlanSourceConfig, plan_reference
 from ilcframe.wholearm.campaign.plant import WholeArmPlant, trial_data
 from ilcframe.wholearm.campaign.push import PushConfig, push_reference
-from ilcframe.wholearm.campaign.record import METRICS, PRIMARY, build_record
+from ilcframe.wholearm.campaign.record import METRICS, PRIMARY, build_record, declared_metrics
 from ilcframe.wholearm.campaign.reference import Reference
 from ilcframe.wholearm.campaign.trial import TrialRunner, in_loop_camera_config, misplaced_marker_camera
 from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig, object_layout, rig_layout
@@ -84,6 +84,7 @@ class WholeArmExperiment:
     def __init__(self, name: str, ref: Reference, learner: WholeArmLearner, runner: TrialRunner, trial: TrialConfig,
                  tau_limit: float):
         self.name, self.ref, self.learner, self.runner, self.trial = name, ref, learner, runner, trial
+        self.metrics = declared_metrics(ref)  # the push metrics only where the plan has a push
         self.plant = WholeArmPlant(runner, tau_limit)
 
     def plant_inputs(self, memory: Memory, k: int) -> dict[str, np.ndarray]:

@@ -76,6 +76,12 @@ def push_constants(mode: np.ndarray, constant: np.ndarray, tau_T: np.ndarray) ->
     return {}
 
 
+def declared_metrics(ref: Reference) -> dict[str, str]:
+    """The metrics a trial on ``ref`` records: all of METRICS, less the push metrics its plan has no push for."""
+    present = push_constants(ref.mode, ref.constant_torque, np.zeros(ref.n))
+    return {name: doc for name, doc in METRICS.items() if name not in PUSH_METRICS or name in present}
+
+
 def build_record(ref: Reference, d: TrialData, memory_tau: tuple[np.ndarray, np.ndarray], trial: TrialConfig):
     """The TrialRecord of one trial from its raw data; memory_tau = (tau_V, tau_T) the learned feedforward."""
     n, r = d.n_run, slice(0, d.n_run)

@@ -66,6 +66,7 @@ def test_open_loop_misses_the_goal_and_learning_removes_most_of_the_error(exp):
     assert errs[-1] < 0.4 * errs[0]
     assert final[-1] < 0.5 * final[0]
     assert set(rec.metrics) == set(METRICS) - set(PUSH_METRICS)  # the push reference has no dynamic push
+    assert set(exp.metrics) == set(rec.metrics)  # and declares none
 
 
 def test_nominal_rig_with_stiff_servo_follows_the_plan_open_loop():
