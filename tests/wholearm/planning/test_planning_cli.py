@@ -40,7 +40,9 @@ def test_command_writes_plan_and_figures(tmp_path):
         assert (out / name).stat().st_size > 1000, name
     b = load_plan(out / "plan", load_group("rig", "two_finger"), load_group("object", "regular_hexagon"))
     assert b.info["task"]["name"] == "regular_hexagon" and b.info["seed"] == 7
-    assert b.info["planner"]["name"] == "fast" and b.info["planner"]["search"]["max_time_s"] == 10.0
+    fast = load_group("planner", "fast")
+    assert b.info["planner"]["name"] == "fast"
+    assert b.info["planner"]["search"]["max_expansions"] == fast["search"]["max_expansions"] == 600
     assert "control-mode switches" in proc.stderr + proc.stdout
 
 
