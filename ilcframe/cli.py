@@ -63,34 +63,22 @@ def hydra_task(cfg) -> int:
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
-    multirun = hc.mode == RunMode.MULTIRUN
-    if multirun:
-        return _sweep_job(run_dir, cfg)
+    if hc.mode == RunMode.MULTIRUN:
+        return _sweep_job(run_dir, cfg)  # a sweep's job: its own error handling and exit status
     try:
-        if cfg.get("resume"):
-            raise IlcError("resume=<run_dir> cannot be combined with a sweep (-m); resume each job's run dir")
         manager = TrialManager.start(run_dir, cfg)
     except IlcError as e:
         _remove_if_empty_run(run_dir)
-        if multirun:
-            log.error("%s", e)
-            return 2
         _fail(str(e))
     try:
         code = _finish(manager.run())
     except DivergenceError as e:
         print(run_dir.resolve())
-        if multirun:
-            log.error("%s", e)
-            return 1
         _fail(str(e), 1)
     except IlcError as e:  # an error met during the trials (the run dir keeps every committed trial)
         print(run_dir.resolve())
-        if multirun:
-            log.error("%s", e)
-            return 2
         _fail(str(e))
-    if not multirun and code:
+    if code:
         sys.exit(code)
     return code
 
@@ -209,17 +197,6 @@ def report(run_dir: str) -> int:
     return 0
 
 
-def _check_composes(argv: list[str]) -> None:
-    """Compose a single run's config before Hydra does, so that a bad override, a wrong type or an unknown name
-    is one ``error:`` line naming the key (Hydra's own report would be a paragraph). Sweeps and Hydra's flags
-    (``-m``, ``--cfg``, ...) go to Hydra unchecked here; each job is checked when it starts."""
-    if any(a.startswith("-") for a in argv):
-        return
-    from ilcframe.config.store import compose_config
-
-    compose_config("config", argv)
-
-
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
     special = {a.split("=", 1)[0]: a.split("=", 1)[1] for a in argv if a.startswith(("resume=", "report="))}
@@ -235,12 +212,10 @@ def main(argv: list[str] | None = None) -> int:
 
     import hydra
 
-    from ilcframe.config.store import conf_dir, register_schemas
+    from ilcframe.config.store import check_before_hydra
 
     try:
-        config_path = str(conf_dir())
-        register_schemas()
-        _check_composes(argv)
+        config_path = check_before_hydra("config", argv)
     except IlcError as e:
         _fail(str(e))
     _register_sweeper()

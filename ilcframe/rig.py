@@ -36,16 +36,11 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
-def _write_port(path: Path, port: int) -> None:
-    tmp = path.with_name(path.name + ".partial")
-    tmp.write_text(f"{port}\n")
-    os.replace(tmp, path)  # a reader never sees a half-written file
-
-
 def serve(args: argparse.Namespace) -> int:
     from ilcframe.config.store import compose_config, register_schemas
     from ilcframe.experiment import build_experiment
     from ilcframe.plant.server import PlantServer
+    from ilcframe.runner.atomic import write_bytes_atomic
 
     register_schemas()
     experiment = build_experiment(compose_config("config", args.overrides))
@@ -55,7 +50,7 @@ def serve(args: argparse.Namespace) -> int:
         signal.signal(sig, lambda *_: stop.set())
     try:
         if args.port_file is not None:
-            _write_port(args.port_file, server.port)
+            write_bytes_atomic(args.port_file, f"{server.port}\n".encode())  # never seen half-written
         logging.getLogger("ilcframe.rig").info("serving experiment %s on tcp://%s:%d", experiment.name, args.host,
                                                server.port)
         print(f"tcp://{args.host}:{server.port}", flush=True)

@@ -144,32 +144,45 @@ class Target:
             kind, detail = self._build_here(case)
         else:
             kind, detail = _in_child(lambda: self._build_here(case), limit_s)
-        if kind == "slow" and _nonfinite_accepted(case):
+        if kind == "slow" and case.nonfinite and self._lands_nonfinite(case):
             if limit_s < CONFIRM_S:  # cut short with a NaN still in: accepted, or the checks just slow (load)?
                 kind, detail = self.build(case, CONFIRM_S).kind, detail
             else:
                 kind = "nonfinite"
         return Outcome(kind, case, detail, time.perf_counter() - t0)
 
-    def _build_here(self, case: Case) -> tuple[str, str]:
+    def _lands_nonfinite(self, case: Case) -> bool:
+        try:
+            return _nonfinite_accepted(case, self.configured(case))
+        except IlcError:  # refused before the build's slow part: the child would have been rejected
+            return False
+        except Exception:  # a bug: the second look (in a child) reports it as a traceback
+            return True
+
+    def configured(self, case: Case) -> Any:
+        """The composed config with ``case`` applied, as the CLI would have it (raises IlcError as it would)."""
         from omegaconf import OmegaConf
 
+        root = case.override.split("=", 1)[0]
+        if root in self.groups:
+            cfg = compose_config("config", [*self.overrides, case.override])
+            if "hydra" in cfg:
+                with _open(cfg):
+                    del cfg["hydra"]
+            return cfg
+        cfg = pickle.loads(self._pickled)  # a fresh deep copy (DictConfig.copy() is shallow), fast
+        OmegaConf.set_struct(cfg, True)
+        _apply_override(cfg, case.override)
+        return cfg
+
+    def _build_here(self, case: Case) -> tuple[str, str]:
         from ilcframe.runner.manager import TrialManager
 
         tmp = Path(tempfile.mkdtemp(prefix="ilcframe-fuzz-"))
         try:
-            root = case.override.split("=", 1)[0]
-            if root in self.groups:
-                cfg = compose_config("config", [*self.overrides, case.override])
-                if "hydra" in cfg:
-                    with _open(cfg):
-                        del cfg["hydra"]
-            else:
-                cfg = pickle.loads(self._pickled)  # a fresh deep copy (DictConfig.copy() is shallow), fast
-                OmegaConf.set_struct(cfg, True)
-                _apply_override(cfg, case.override)
+            cfg = self.configured(case)
             TrialManager.start(tmp / "run", cfg)
-            return ("nonfinite" if _nonfinite_accepted(case) else "built"), ""
+            return ("nonfinite" if _nonfinite_accepted(case, cfg) else "built"), ""
         except IlcError as e:
             return "rejected", str(e).splitlines()[0]
         except Exception as e:  # the point of the fuzzer: anything else is a bug
@@ -218,8 +231,25 @@ def _where(e: BaseException) -> str:
     return f"{frames[-1].filename.split('/ilcframe/', 1)[1]}:{frames[-1].lineno}" if frames else "?"
 
 
-def _nonfinite_accepted(case: Case) -> bool:
-    return case.nonfinite and not any(case.key == k or case.key.startswith(k + ".") for k in NONFINITE_OK_KEYS)
+def _nonfinite_accepted(case: Case, cfg: Any) -> bool:
+    """A non-finite value went into a field that does not document one, and landed there as a number (a str
+    field takes ``nan`` as the text "nan", e.g. a task's name)."""
+    if not case.nonfinite or any(case.key == k or case.key.startswith(k + ".") for k in NONFINITE_OK_KEYS):
+        return False
+    from omegaconf import OmegaConf
+
+    node = OmegaConf.select(cfg, case.key)
+    return _has_nonfinite(OmegaConf.to_container(node, resolve=True) if OmegaConf.is_config(node) else node)
+
+
+def _has_nonfinite(node: Any) -> bool:
+    if isinstance(node, float):
+        return not math.isfinite(node)
+    if isinstance(node, dict):
+        return any(_has_nonfinite(v) for v in node.values())
+    if isinstance(node, list):
+        return any(_has_nonfinite(v) for v in node)
+    return False
 
 
 def _walk(node: Any, prefix: str, leaves: list[str], lists: dict[str, int]) -> None:

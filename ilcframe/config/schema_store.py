@@ -4,7 +4,7 @@ A schema ``Schema`` registered as ``schema/<area>/<name>`` can be named in a YAM
 ``- /schema/finger@plant: plant`` in an experiment file or ``- /schema/wholearm@_here_: rig`` in a group file; the
 file's values then merge over the schema during composition, so Hydra itself refuses an unknown key or a value
 of the wrong type (naming the key) before any code runs. The dataclasses keep their defaults: they are the one
-home of a default, and a YAML file sets only what differs (tests/test_config_schemas.py checks it).
+home of a default, and a YAML file sets only what differs (tests/config/test_config_schemas.py checks it).
 """
 
 from __future__ import annotations

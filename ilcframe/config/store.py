@@ -61,6 +61,18 @@ def register_schemas() -> None:
     _registered = True
 
 
+def check_before_hydra(config_name: str, argv: list[str]) -> str:
+    """What a ``@hydra.main`` command does first: register the schemas and compose ``config_name`` with ``argv``,
+    so a bad override, a wrong type or an unknown name is one IlcError naming the key (Hydra's own report would be
+    a paragraph). Sweeps and Hydra's flags (``-m``, ``--cfg``, ...) go to Hydra unchecked here (each job is checked
+    when it starts). Returns the config path for ``hydra.main``."""
+    config_path = str(conf_dir())
+    register_schemas()
+    if not any(a.startswith("-") for a in argv):
+        compose_config(config_name, argv)
+    return config_path
+
+
 def searchpath_override(searchpath: Sequence[str]) -> str:
     return "hydra.searchpath=[" + ",".join(searchpath) + "]"
 

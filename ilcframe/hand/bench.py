@@ -9,12 +9,19 @@ Cases (one JSON line each):
   fitness on the thumb (reduced), with the cost per evaluation.
 - ``timing_comparison``: GA-PID vs LQ at alpha = 0, 0.1, 1, 10 over 8 runs, Welch and Mann-Whitney p-values.
 - ``hand_ilc_trial``: seconds per trial of experiment ``hand_ilc`` and its E ratio after 10 trials.
+- ``tpe_vs_ga``: the GA (full settings) against Optuna's TPE with the same number of evaluations on the GA's
+  fitness for the index finger (closed form, plant = model), 5 seeds (:mod:`ilcframe.hand.tuner_comparison`):
+  one line per seed and a summary; ``--figure PATH`` draws the best-so-far curves. Not in the default set (it
+  takes minutes): ``--cases tpe_vs_ga``.
+
+Options: ``--quick`` (reduced settings), ``--cases a,b`` (default: all but ``tpe_vs_ga``).
 
 Times are wall-clock on a shared machine: treat them as indicative.
 """
 
 from __future__ import annotations
 
+import argparse
 import statistics
 import time
 
@@ -35,6 +42,7 @@ from ilcframe.hand.compare import (
 )
 from ilcframe.hand.config import load_controller, load_hand
 from ilcframe.hand.ga import GAConfig
+from ilcframe.hand.pid import PIDGains
 from ilcframe.hand.reference import hand_references
 from ilcframe.hand.runs import output_grid
 
@@ -185,14 +193,87 @@ def _ilc(quick: bool) -> None:
     )
 
 
+def _tpe_vs_ga(hand, refs, quick: bool, figure_path: str | None) -> None:
+    from ilcframe.hand.tuner_comparison import compare, figure
+
+    name = "index"
+    f = hand.fingers[name]
+    fitness = exact_pid_error(refs[name], hand.tf - hand.t0)
+    ga = GAConfig(population=8, generations=3) if quick else GAConfig(population=24, generations=30)
+    cmp = compare(fitness, f.n, ga, range(2 if quick else 5))
+    table3_gains = load_controller({}).gains[name]  # the paper's GA result (Table 3), as a practical target
+    e_table3 = fitness(PIDGains(*(np.asarray(getattr(table3_gains, k), float) for k in ("kp", "ki", "kd"))))
+    rows = cmp.rows({"table3": e_table3})
+    for row in rows:
+        emit(BENCH, case="tpe_vs_ga", finger=name, objective="closed form (plant = model)", **row)
+    # what one evaluation costs when the fitness is a simulated run (a study trial), and that the simulation of
+    # the best gains found gives the closed form's E (the two share no code)
+    sim = simulated_pid_error(f, refs[name], hand, output_grid(hand))
+    sim_s, rel = [], []
+    for run in (min(cmp.ga, key=lambda r: r.best), min(cmp.tpe, key=lambda r: r.best)):
+        start = time.perf_counter()
+        e_sim = sim(run.best_gains)
+        sim_s.append(time.perf_counter() - start)
+        rel.append(abs(e_sim - run.best) / run.best)
+    med = statistics.median
+    per_eval = med(sim_s)
+    reached = [r["tpe_evaluations_to_ga_best"] for r in rows]
+    emit(
+        BENCH,
+        case="tpe_vs_ga_summary",
+        finger=name,
+        seeds=len(rows),
+        ga_evaluations=rows[0]["ga_evaluations"],
+        ga_best_median=med(r["ga_best"] for r in rows),
+        tpe_best_median=med(r["tpe_best"] for r in rows),
+        tpe_reached_ga_best=sum(x is not None for x in reached),
+        tpe_evaluations_to_ga_best=reached,
+        ga_evaluations_to_within_10pct=[r["ga_evaluations_to_within_10pct"] for r in rows],
+        tpe_evaluations_to_within_10pct=[r["tpe_evaluations_to_within_10pct"] for r in rows],
+        table3_E=e_table3,
+        ga_evaluations_to_table3=[r["ga_evaluations_to_table3"] for r in rows],
+        tpe_evaluations_to_table3=[r["tpe_evaluations_to_table3"] for r in rows],
+        ga_wall_s_median=med(r["ga_wall_s"] for r in rows),
+        tpe_wall_s_median=med(r["tpe_wall_s"] for r in rows),
+        simulated_evaluation_s=per_eval,
+        simulated_vs_closed_form_rel=max(rel),
+        best_E=min(r.best for r in cmp.ga + cmp.tpe),
+        best_gains={
+            r.method: {k: getattr(r.best_gains, k).tolist() for k in ("kp", "ki", "kd")}
+            for r in (min(cmp.ga, key=lambda r: r.best), min(cmp.tpe, key=lambda r: r.best))
+        },
+    )
+    if figure_path:
+        figure(cmp, figure_path, f"PID tuning of the {name} finger: GA vs TPE on E (eq. 22)")
+
+
+CASES = ("lq_all_fingers", "table3", "ga_tuning", "timing_comparison", "hand_ilc_trial", "tpe_vs_ga")
+
+
 def main(argv: list[str]) -> None:
-    quick = "--quick" in argv
+    ap = argparse.ArgumentParser(prog="python -m ilcframe.bench hand")
+    ap.add_argument("--quick", action="store_true", help="reduced settings")
+    ap.add_argument("--cases", default=",".join(CASES[:-1]), help=f"comma-separated subset of {list(CASES)}")
+    ap.add_argument("--figure", help="with tpe_vs_ga: write the best-so-far curves to this PNG")
+    args = ap.parse_args(argv)
+    cases = args.cases.split(",")
+    unknown = sorted(set(cases) - set(CASES))
+    if unknown:
+        ap.error(f"--cases: unknown {unknown} (choose from {', '.join(CASES)})")
+    quick = args.quick
     hand = _hand()
     start = time.perf_counter()
     refs = hand_references(hand)
     emit(BENCH, case="references", seconds=time.perf_counter() - start, grid_dt=hand.reference_dt)
-    _lq_all(hand, refs, output_grid(hand), repeats=1 if quick else 3)
-    _comparisons(hand, refs)
-    _ga(hand, refs, quick)
-    _timing(hand, refs, quick)
-    _ilc(quick)
+    if "lq_all_fingers" in cases:
+        _lq_all(hand, refs, output_grid(hand), repeats=1 if quick else 3)
+    if "table3" in cases:
+        _comparisons(hand, refs)
+    if "ga_tuning" in cases:
+        _ga(hand, refs, quick)
+    if "timing_comparison" in cases:
+        _timing(hand, refs, quick)
+    if "hand_ilc_trial" in cases:
+        _ilc(quick)
+    if "tpe_vs_ga" in cases:
+        _tpe_vs_ga(hand, refs, quick, args.figure)

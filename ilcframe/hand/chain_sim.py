@@ -94,10 +94,12 @@ def simulate(
     rtol: float = 1e-5,
     atol: float = 1e-7,
     blowup: float = 1e6,
+    max_angle: float | None = None,
 ) -> ChainTrajectory:
     """Integrate the plant under ``law`` from (q0, qd0) over [t_eval[0], t_eval[-1]], sampled at t_eval (N,).
 
-    Raises :class:`DivergenceError` if the integration fails or a state exceeds ``blowup`` (rad or rad/s).
+    Raises :class:`DivergenceError` if the integration fails, a state exceeds ``blowup`` (rad or rad/s) or a joint
+    angle exceeds ``max_angle`` (rad; None: only ``blowup``).
     """
     n = plant.chain.n
     na = law.n_aux
@@ -115,7 +117,8 @@ def simulate(
         return out
 
     def blew_up(_t: float, y: np.ndarray) -> float:
-        return blowup - np.max(np.abs(y[: 2 * n]))
+        margin = blowup - np.max(np.abs(y[: 2 * n]))
+        return margin if max_angle is None else min(margin, max_angle - np.max(np.abs(y[:n])))
 
     blew_up.terminal = True  # type: ignore[attr-defined]
     y0 = np.concatenate([np.asarray(q0, float), np.asarray(qd0, float), law.initial_aux(), [0.0]])
@@ -125,7 +128,9 @@ def simulate(
     if sol.status != 0 or sol.y.shape[1] != t_eval.size or not np.all(np.isfinite(sol.y)):
         raise DivergenceError(
             f"chain simulation stopped at t = {sol.t[-1] if sol.t.size else t_eval[0]:.3f} s "
-            f"({sol.message}; states beyond {blowup:g} or not finite): lower the gains or check the plant"
+            f"({sol.message}; states beyond {blowup:g}"
+            + ("" if max_angle is None else f" or joint angles beyond {max_angle:g} rad")
+            + " or not finite): lower the gains or check the plant"
         )
     y = sol.y.T
     q, qd, aux, cost = y[:, :n], y[:, n : 2 * n], y[:, 2 * n : 2 * n + na], y[:, -1]

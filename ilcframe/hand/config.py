@@ -93,11 +93,17 @@ class HandConfig:
     reference_dt: float = 0.005  # grid on which the IK reference and LQ gains are tabulated, s
     plant: PlantConfig = field(default_factory=PlantConfig)
     sim: SimConfig = field(default_factory=SimConfig)
+    active: list[str] | None = None  # the fingers that run (null: all of ``fingers``), e.g. [index] for a study
 
     def __post_init__(self) -> None:
         check(len(self.fingers) > 0, "fingers", "no fingers given")
         for name, finger in self.fingers.items():
             finger.validate(name)
+        if self.active is not None:
+            unknown = [n for n in self.active if n not in self.fingers]
+            check(not unknown, "active", f"unknown finger(s) {unknown}", ", ".join(self.fingers))
+            check(len(self.active) > 0 and len(set(self.active)) == len(self.active), "active",
+                  f"must name each finger once, got {self.active}")
         check(self.tf > self.t0, "tf", f"must exceed t0 = {self.t0}, got {self.tf}")
         check(0 < self.reference_dt <= self.dt, "reference_dt", f"must be in (0, dt = {self.dt}]")
         check(self.dt < self.tf - self.t0, "dt", f"must be shorter than the horizon, got {self.dt}")

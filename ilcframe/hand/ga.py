@@ -20,14 +20,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ilcframe.errors import ConfigError
+from ilcframe.config.sections import check
 
 log = logging.getLogger(__name__)
-
-
-def check(cond: bool, key: str, problem: str) -> None:
-    if not cond:
-        raise ConfigError(key, problem)
 
 
 @dataclass

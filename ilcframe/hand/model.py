@@ -162,6 +162,8 @@ def build_hand(hc) -> Hand:
     """The hand from a validated ``hand:`` section (``ilcframe.hand.config.HandConfig``)."""
     # Fingers in the canonical order when they are the paper's; any others after them in config order.
     names = [n for n in FINGER_ORDER if n in hc.fingers] + [n for n in hc.fingers if n not in FINGER_ORDER]
+    if hc.active is not None:
+        names = [n for n in names if n in hc.active]
     fingers = {n: build_finger(n, hc.fingers[n], hc) for n in names}
     return Hand(
         fingers=fingers,

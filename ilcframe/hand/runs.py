@@ -96,6 +96,12 @@ class FingerRun:
     wall_s: float
 
 
+#: |q| of any joint beyond which a run is diverged (8 turns: no finger gets there under control). Stopping here,
+#: not at the integrator's overflow, ends an unstable run in a fraction of a second instead of minutes of ever
+#: smaller steps on exploding states.
+DIVERGED_ANGLE_RAD = 50.0
+
+
 def run_finger(
     finger: Finger,
     ref: JointReference,
@@ -125,6 +131,7 @@ def run_finger(
         method=sim_cfg.method,
         rtol=sim_cfg.rtol,
         atol=sim_cfg.atol,
+        max_angle=DIVERGED_ANGLE_RAD,
     )
     wall = time.perf_counter() - start
     q_des = q_ref.sample(t_out)

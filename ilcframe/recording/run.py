@@ -198,7 +198,7 @@ def load_run(run_dir: str | Path, *, verify_digests: bool = True, strict: bool =
         log.warning("%s", problems[-1])
     try:
         config = _read_config(path / HYDRA_CONFIG, problems)
-        overrides = _read_overrides(path / HYDRA_OVERRIDES)
+        overrides = read_overrides(path / HYDRA_OVERRIDES)
     except RunDirError as exc:
         if strict:
             raise
@@ -353,7 +353,8 @@ def _read_config(path: Path, problems: list[str]) -> dict[str, Any] | None:
         return OmegaConf.to_container(cfg, resolve=False)  # type: ignore[return-value]
 
 
-def _read_overrides(path: Path) -> list[str]:
+def read_overrides(path: Path) -> list[str]:
+    """The override strings of a ``.hydra/overrides.yaml`` ([] when there is none); RunDirError if damaged."""
     if not path.is_file():
         return []
     try:

@@ -24,12 +24,11 @@ from pathlib import Path
 from typing import Any
 
 import pandas as pd
-import yaml
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 
 from ilcframe.errors import IlcError, RunDirError
-from ilcframe.recording.run import RUN_JSON, Run, load_run
+from ilcframe.recording.run import HYDRA_OVERRIDES, RUN_JSON, Run, load_run, read_overrides
 
 log = logging.getLogger(__name__)
 
@@ -228,12 +227,10 @@ def _try_json(p: Path) -> dict[str, Any]:
 
 
 def _read_overrides(job_dir: Path) -> list[str]:
-    p = job_dir / ".hydra" / "overrides.yaml"
     try:
-        lines = yaml.safe_load(p.read_text()) if p.is_file() else []
-    except (OSError, yaml.YAMLError):
+        return read_overrides(job_dir / HYDRA_OVERRIDES)
+    except RunDirError:  # the table shows the job anyway; report= on the job names the damage
         return []
-    return [str(x) for x in lines or []]
 
 
 def parse_overrides(lines: list[str], where: Path | str = "overrides") -> dict[str, Any]:

@@ -16,7 +16,8 @@ the same numbers, and a killed-and-resumed campaign ends bit-identical to an uni
 
 Stop rules: n_trials reached (status ``done``); primary metric <= campaign.tol (``converged``); a failed trial under
 fault_policy=stop (``stopped``); divergence — a non-finite metric or memory, or the primary metric above
-divergence_factor times the first good trial's (``diverged``: the diverging trial is *not* committed, the last good
+divergence_factor times the first good trial's, or a DivergenceError raised by the trial itself (its simulation
+blew up) (``diverged``: the diverging trial is *not* committed, the last good
 memory stays ``memory/last``, and :class:`~ilcframe.errors.DivergenceError` is raised for the CLI).
 
 Contract checks (:func:`check_record`, :func:`check_memory`): an ``ok`` record must carry every metric the
@@ -144,6 +145,8 @@ class TrialManager:
                 except PlantError as e:
                     status, message = self._plant_stopped(k, e)
                     break
+                except DivergenceError as e:  # the trial's own simulation blew up (e.g. unstable gains)
+                    return self._diverged(k, None, str(e), entries)
                 log_rel = f"logs/trial_{step_name(k)}.mcap"
                 digest = self._write_log(record, k, log_rel)
                 value = record.metrics.get(primary, math.nan)
@@ -224,7 +227,7 @@ class TrialManager:
         msg = (f"trial {k} diverged: {why}. The run is marked diverged; memory/last still holds the memory after "
                f"trial {k - 1}. Lower the learning gains, or raise campaign.divergence_factor and resume.")
         self._refresh(entries, "diverged")
-        self._set_status("diverged", diverged={"k": k, "reason": why, "metrics": record.metrics})
+        self._set_status("diverged", diverged={"k": k, "reason": why, "metrics": record.metrics if record else {}})
         raise DivergenceError(msg)
 
 

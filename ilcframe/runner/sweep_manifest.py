@@ -20,8 +20,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import yaml
-
+from ilcframe.errors import RunDirError
+from ilcframe.recording.run import HYDRA_OVERRIDES, read_overrides
 from ilcframe.recording.sweep import MANIFEST, job_state, read_manifest
 from ilcframe.runner.atomic import write_json_atomic
 
@@ -69,11 +69,13 @@ def write_manifest(sweep_dir: Path, sweeper: str, argv: list[str], jobs: list[Jo
 
 
 def saved_overrides(run_dir: Path) -> list[str] | None:
-    """The overrides Hydra saved for the job's last launch (``.hydra/overrides.yaml``), or None."""
-    p = run_dir / ".hydra" / "overrides.yaml"
+    """The overrides Hydra saved for the job's last launch (``.hydra/overrides.yaml``), or None (none, or damaged)."""
+    path = run_dir / HYDRA_OVERRIDES
+    if not path.is_file():
+        return None
     try:
-        return [str(x) for x in yaml.safe_load(p.read_text()) or []]
-    except (OSError, yaml.YAMLError):
+        return read_overrides(path)
+    except RunDirError:
         return None
 
 

@@ -20,6 +20,7 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
+from scipy.integrate import trapezoid
 
 from ilcframe.config.sections import check, typed_section
 from ilcframe.recording.run import load_run
@@ -50,7 +51,7 @@ class Objective:
             return float(np.min(y))
         if self.reduce == "mean":
             return float(np.mean(y))
-        return float(np.trapezoid(y, k)) if y.size > 1 else float(y[0])
+        return float(trapezoid(y, k)) if y.size > 1 else float(y[0])
 
     def of_run(self, run_dir: str | Path) -> float | None:
         """The objective of the run in ``run_dir``, or None if it has none (see the module docstring)."""

@@ -1,7 +1,7 @@
 """The three stochastic optimal controllers of the tap (SPEC §3) behind one interface, chosen by ``controller.name``.
 
-Each wraps a controller of :mod:`ilcframe.control` with its config schema (the paper's settings are in
-``conf/experiment/tendon_tap_*.yaml``):
+Each wraps a controller (:mod:`ilcframe.tendon.ilqg`, :mod:`ilcframe.tendon.mppi`, :mod:`ilcframe.tendon.fbsde`)
+with its config schema (the paper's settings are in ``conf/experiment/tendon_tap_*.yaml``):
 
 - ``ilqg``: the iLQG solution (nominal X, U and time-varying gains K) is computed once, deterministically, and
   cached; each trial executes u = clip(U_k + K_k (x - X_k)) on the noisy plant.

@@ -12,14 +12,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ilcframe.errors import ConfigError
-
-
-def check(cond: bool, key: str, problem: str, allowed: str | None = None) -> None:
-    # Same as ilcframe.experiment.check; models sit below experiments, so they do not import it.
-    if not cond:
-        raise ConfigError(key, problem, allowed)
-
+from ilcframe.config.sections import check
 
 TENDONS = ("FDP", "FDS", "EC", "EI", "RI", "UI", "LU")
 JOINTS = ("MCP", "PIP", "DIP")

@@ -28,7 +28,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from ilcframe.config.store import compose_config, conf_dir, register_schemas
+from ilcframe.config.store import check_before_hydra
 from ilcframe.errors import IlcError
 from ilcframe.experiment import typed_section
 from ilcframe.wholearm.planning.config import PlannerConfig, TaskConfig
@@ -78,10 +78,7 @@ def _task(cfg: DictConfig) -> None:
 def main() -> None:
     """The ``python -m ilcframe.plan`` command (Hydra's command line: overrides, ``hydra.searchpath=[...]``)."""
     try:
-        config_path = str(conf_dir())
-        register_schemas()
-        if not any(a.startswith("-") for a in sys.argv[1:]):
-            compose_config("plan", sys.argv[1:])  # a bad override is one line naming the key, before Hydra's report
+        config_path = check_before_hydra("plan", sys.argv[1:])
     except IlcError as e:
         print(f"error: {e}", file=sys.stderr)
         sys.exit(2)

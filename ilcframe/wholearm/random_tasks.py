@@ -29,7 +29,7 @@ import numpy as np
 from scipy.optimize import brentq
 from scipy.spatial import ConvexHull
 
-from ilcframe.wholearm.mechanics.geometry import rot
+from ilcframe.wholearm.mechanics.geometry import centroid, rot
 from ilcframe.wholearm.mechanics.grasp import resting_pose
 from ilcframe.wholearm.mechanics.layout import ObjectConfig, object_layout
 from ilcframe.wholearm.planning.config import GoalConfig, GraspConfig, TaskConfig
@@ -69,16 +69,7 @@ def random_polygon(rng: np.random.Generator) -> np.ndarray:
             continue
         across = max(np.linalg.norm(a - b) for a in v for b in v)
         v = v * rng.uniform(0.080, 0.120) / across
-        return v - polygon_centroid(v)
-
-
-def polygon_centroid(v: np.ndarray) -> np.ndarray:
-    """Area centroid of a simple polygon (n, 2)."""
-    x, y = v[:, 0], v[:, 1]
-    xn, yn = np.roll(x, -1), np.roll(y, -1)
-    c = x * yn - xn * y
-    a = c.sum() / 2.0
-    return np.array([((x + xn) * c).sum(), ((y + yn) * c).sum()]) / (6.0 * a)
+        return v - centroid(v)
 
 
 def object_section(rng: np.random.Generator, name: str) -> dict[str, Any]:

@@ -51,7 +51,16 @@ def test_the_vision_command_takes_the_search_path(tmp_path):
     out = subprocess.run([sys.executable, "-c", code, f"hydra.searchpath=[file://{tmp_path}]", "--frames", "x"],
                          capture_output=True, text=True, check=True).stdout
     assert out.strip() == "['--frames', 'x'] 0.004 bright"
-    p = subprocess.run([sys.executable, "-m", "ilcframe.vision", "estimate", "--camera", "nope.yaml",
-                        "--markers", "no_such_layout", "--frames", str(tmp_path), "--out", str(tmp_path / "p.csv"),
-                        f"hydra.searchpath=[file://{tmp_path}]"], capture_output=True, text=True)
-    assert p.returncode == 2 and "error:" in p.stderr
+    # the CLI itself: with the search path, --markers lab_dots resolves and the empty frames folder is the error;
+    # without it, the layout is unknown and the error names it
+    (tmp_path / "cam.yaml").write_text(
+        "resolution: [640, 480]\n"
+        "intrinsics: {fx: 600.0, fy: 600.0, cx: 320.0, cy: 240.0, distortion: [0.0, 0.0, 0.0, 0.0, 0.0]}\n"
+        "plate_pose: {rvec: [0.0, 0.0, 0.0], tvec_m: [0.0, 0.0, 0.5]}\n")
+    (tmp_path / "frames").mkdir()
+    estimate = [sys.executable, "-m", "ilcframe.vision", "estimate", "--camera", str(tmp_path / "cam.yaml"),
+                "--markers", "lab_dots", "--frames", str(tmp_path / "frames"), "--out", str(tmp_path / "p.csv")]
+    found = subprocess.run([*estimate, f"hydra.searchpath=[file://{tmp_path}]"], capture_output=True, text=True)
+    assert found.returncode == 2 and "holds no images" in found.stderr, found.stderr
+    missing = subprocess.run(estimate, capture_output=True, text=True)
+    assert missing.returncode == 2 and "no config named 'lab_dots'" in missing.stderr, missing.stderr

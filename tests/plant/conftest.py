@@ -12,11 +12,12 @@ from pathlib import Path
 
 import pytest
 
+from ilcframe.bench.plant import QUICK_WHOLEARM
+
 ROOT = Path(__file__).resolve().parents[2]
 FINGER = ["experiment=finger", "campaign.progress=false"]
 #: the short single-mode push of the whole-arm campaign (no planning), camera frames in the loop
-WHOLEARM = ["experiment=wholearm_asym_hexagon", "campaign.progress=false", "reference.kind=push",
-            "reference.push.move_s=0.5", "reference.push.duration_s=1.0", "trial.camera_rate_hz=20"]
+WHOLEARM = [*QUICK_WHOLEARM, "campaign.progress=false"]
 
 
 @pytest.fixture

@@ -15,6 +15,7 @@ from _support import compose_config
 from ilcframe import cli
 from ilcframe.errors import IlcError, RunDirError
 from ilcframe.recording import load_run
+from ilcframe.runner.ledger import read_ledger
 from ilcframe.runner.manager import TrialManager
 from ilcframe.runner.memory import MemoryStore
 from ilcframe.runner.resume import resume_config
@@ -201,24 +202,26 @@ def test_missing_run_config_yaml(run) -> None:
 @pytest.mark.parametrize("content", ["[1, 2]", "{\"trials\": ", "\"text\""])
 def test_damaged_summary_json_is_reported_and_ignored(run, content, capsys) -> None:
     (run / "summary.json").write_text(content)
-    out = report(run, capsys)
-    assert "summary.json" in capsys.readouterr().err or True  # the warning goes to stderr (already read below)
+    assert cli.report(str(run)) == 0
+    captured = capsys.readouterr()
+    out = captured.out
+    assert "summary.json" in captured.err + captured.out  # the damaged file is named
     rows = [line for line in out.splitlines() if line.strip()[:1].isdigit()]
     assert len(rows) == N_TRIALS
     assert load_run(run, strict=False).summary is None
 
 
 def test_every_damage_is_an_ilc_error_not_a_traceback(run) -> None:
-    """Every byte position of the ledger flipped: load_run(strict=False) never raises, resume raises IlcError."""
+    """Every byte position of the ledger flipped: load_run(strict=False) never raises; resume raises IlcError or
+    reads a ledger of integer trial numbers."""
     ledger = run / "ledger.jsonl"
     original = ledger.read_bytes()
     for at in range(0, len(original), max(1, len(original) // 40)):
         ledger.write_bytes(original)
         flip(ledger, at)
         load_run(run, strict=False)
-        try:
-            resume_config(run, [])
-            read = __import__("ilcframe.runner.ledger", fromlist=["read_ledger"]).read_ledger(ledger)
-            assert all(isinstance(e["k"], int) for e in read.entries)
+        try:  # a flip the ledger survives (the torn last line is cut) must leave integer trial numbers
+            resume(run)
         except IlcError:
-            pass
+            continue
+        assert all(isinstance(e["k"], int) for e in read_ledger(ledger).entries)

@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from ilcframe.errors import ConfigError, DamagedFileError, IlcError, MissingFileError, PlanMismatchError
+from ilcframe.errors import ConfigError, DamagedFileError, MissingFileError, PlanMismatchError
 from ilcframe.vision.calibration import CalibrationError, load_camera_file
 from ilcframe.vision.config import marker_config
 from ilcframe.wholearm.planning.plan_file import Plan, PlanBundle, load_plan, save_plan
@@ -151,4 +151,3 @@ def test_damaged_image_folder(tmp_path, capsys) -> None:
     assert vision_cli.main(["calibrate", "--images", str(empty), "--pattern", "9x6", "--square", "0.01",
                             "--out", str(tmp_path / "cam.yaml")]) == 2
     assert "holds no images" in capsys.readouterr().err
-    assert issubclass(CalibrationError, IlcError)

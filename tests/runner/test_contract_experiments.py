@@ -1,7 +1,8 @@
 """Every registered experiment keeps the experiment contract for one reduced trial run by the trial manager: its
 record carries every declared metric as a number, and its learner's memories (initial and after the update) keep
 one set of keys, shapes and dtypes. The manager's own checks (ilcframe.runner.manager.check_record /
-check_memory) are asserted to be on: the same run with a broken record or learner raises ContractError."""
+check_memory) run on every trial; tests/runner/test_contract_code_digest.py shows them refusing a broken record or
+learner with ContractError."""
 
 from __future__ import annotations
 
@@ -47,9 +48,9 @@ def test_one_reduced_trial_keeps_the_contract(tmp_path, name) -> None:
     result = manager.run()  # the manager checks every record and memory (ContractError otherwise)
     assert result.n_completed == 1
     entry = read_ledger(manager.ledger_path).entries[0]
-    if entry["status"] == "ok":
-        assert set(exp.metrics) <= set(entry["metrics"]), (name, sorted(entry["metrics"]))
-        assert all(isinstance(v, float) for v in entry["metrics"].values())
+    assert entry["status"] == "ok", (name, entry["status"])
+    assert set(exp.metrics) <= set(entry["metrics"]), (name, sorted(entry["metrics"]))
+    assert all(isinstance(v, float) for v in entry["metrics"].values())
     after = manager.memory.load(1)
     assert {k: (v.shape, v.dtype) for k, v in after.items()} == spec
     assert all(np.all(np.isfinite(v)) for v in after.values())

@@ -19,8 +19,7 @@ from pathlib import Path
 import pytest
 from _support import ROOT, assert_runs_identical, run_cli
 
-SHORT = ["experiment=finger", "task.hold_before=0.05", "task.move_time=0.3", "task.hold_after=0.1",
-         "campaign.progress=false"]
+from ilcframe.bench.sweep import SHORT  # the benchmark's short finger task
 
 
 def _ledger_len(run: Path) -> int:

@@ -63,9 +63,11 @@ def test_bad_marker_values_name_their_key(tmp_path):
         MarkerLayout(MarkerLayout.from_config(marker_config()).positions_obj, polarity="grey")
 
 
-def test_bright_markers_are_a_valid_render_config():
+def test_bright_markers_are_valid_but_markers_need_contrast():
     r = camera_config({"render": {"object_level": 0.5, "marker_level": 0.95, "plate_level": 0.1}}).render
-    assert r.marker_level > r.object_level
+    assert (r.object_level, r.marker_level) == (0.5, 0.95)  # bright on dark is accepted as given
+    with pytest.raises(ConfigError, match=r"render\.marker_level.*contrast"):
+        camera_config({"render": {"object_level": 0.5, "marker_level": 0.6}})
 
 
 def test_benchmark_prints_one_json_line_per_noise_level():

@@ -20,7 +20,6 @@ from ilcframe.wholearm.campaign.faults import Fault
 from ilcframe.wholearm.campaign.trial import TrialData, TrialRunner
 
 REFERENCE_INPUTS = ("t", "theta_V", "thetadot_V", "velocity_finger")
-FEEDFORWARD_INPUTS = ("tau_V", "tau_T")
 ARRAYS = ("theta", "theta_enc", "pose_true", "pose_measured", "pose_online", "camera_valid", "tau_command",
           "tau_motor", "tau_ff", "contact_count", "contact_force")
 

@@ -15,7 +15,7 @@ A :class:`Reference` holds, per sample t_i (i = 0 .. N-1, dt = 0.01 s in the pap
 - ``theta_plan``  both fingers' planned joint angles (the torque finger's from eq. 1), for logs and figures;
 - ``theta0``, ``pose0``  the start configuration; ``goal_pose`` the goal G_goal.
 
-The planner's ``Plan`` is converted by :func:`ilcframe.wholearm.campaign.plan.reference_from_plan`; this module
+The planner's ``Plan`` is converted by :func:`ilcframe.wholearm.campaign.plan.reference_from_bundle`; this module
 has no planner dependency so the learner and its tests stand alone.
 """
 
