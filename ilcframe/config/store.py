@@ -17,6 +17,7 @@
 
 from __future__ import annotations
 
+import difflib
 import os
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
@@ -150,22 +151,33 @@ def composition_error(e: Exception) -> ConfigError:
     """One ConfigError naming the key from Hydra's composition error (a bad override, a wrong type, an unknown
     key or config name): OmegaConf's cause carries the full key."""
     from hydra.errors import MissingConfigException
-    from omegaconf.errors import OmegaConfBaseException
+    from omegaconf.errors import ConfigAttributeError, ConfigKeyError, OmegaConfBaseException
 
     if isinstance(e, MissingConfigException):
         first = str(e).splitlines()[0]
         where = first.split("Could not find ", 1)[-1].strip("'") if "Could not find" in first else "overrides"
         group, _, name = where.rpartition("/")
         options = ", ".join(map(str, e.options)) if e.options else None
-        return ConfigError(group or "overrides", f"no config named {name!r}" if group else first, options)
+        problem = f"no config named {name!r}{_did_you_mean(name, e.options or [])}" if group else first
+        return ConfigError(group or "overrides", problem, options)
     cause: BaseException | None = e
     while cause is not None and not (isinstance(cause, OmegaConfBaseException) and getattr(cause, "full_key", None)):
         cause = cause.__cause__ or cause.__context__
     if cause is not None:
         msg = (getattr(cause, "msg", None) or str(cause)).splitlines()[0]
+        parent = getattr(cause, "parent_node", None)
+        if isinstance(cause, (ConfigAttributeError, ConfigKeyError)) and isinstance(parent, DictConfig):  # a typo?
+            msg += _did_you_mean(str(cause.key), [str(k) for k in parent.keys()])
         return ConfigError(str(cause.full_key), msg)
     lines = [ln for ln in str(e).splitlines() if ln.strip()]
     return ConfigError("overrides", " ".join(lines[:2]) if lines else type(e).__name__)
+
+
+def _did_you_mean(word: str, choices: Sequence[Any]) -> str:
+    """`` (did you mean 'x'?)`` for the closest of ``choices`` to a mistyped ``word`` (case-blind), else ''."""
+    by_lower = {str(c).lower(): str(c) for c in choices}
+    close = [by_lower[c] for c in difflib.get_close_matches(word.lower(), list(by_lower), n=2)]
+    return f" (did you mean {' or '.join(map(repr, close))}?)" if close else ""
 
 
 def compose_group(group: str, name: str, searchpath: Sequence[str] | None = None) -> dict[str, Any]:
@@ -183,7 +195,8 @@ def compose_group(group: str, name: str, searchpath: Sequence[str] | None = None
             cfg = compose(config_name=None, overrides=overrides)
     except MissingConfigException as e:
         options = ", ".join(e.options or []) if getattr(e, "options", None) else "none found"
-        raise ConfigError(group, f"no config named {name!r} in group {group!r}", options) from None
+        raise ConfigError(group, f"no config named {name!r} in group {group!r}{_did_you_mean(name, e.options or [])}",
+                          options) from None
     except HydraException as e:
         raise ConfigError(f"{group}/{name}", str(e).splitlines()[0]) from None
     node = cfg.get(group)

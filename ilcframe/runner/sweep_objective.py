@@ -14,6 +14,7 @@ diverged and ``diverged`` gives it a value.
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from pathlib import Path
@@ -23,8 +24,12 @@ import numpy as np
 from scipy.integrate import trapezoid
 
 from ilcframe.config.sections import check, typed_section
+from ilcframe.errors import RunDirError
 from ilcframe.recording.run import load_run
 from ilcframe.recording.sweep import SUCCEEDED
+from ilcframe.runner.rundir import read_run_json
+
+log = logging.getLogger(__name__)
 
 REDUCTIONS = ("last", "min", "mean", "auc")
 
@@ -55,11 +60,15 @@ class Objective:
 
     def of_run(self, run_dir: str | Path) -> float | None:
         """The objective of the run in ``run_dir``, or None if it has none (see the module docstring)."""
-        run = load_run(run_dir, verify_digests=False)
-        status = run.info.get("status")
-        if status == "diverged":
-            return self.diverged
-        if status not in SUCCEEDED:
+        try:
+            status = read_run_json(Path(run_dir)).get("status")
+            if status == "diverged":  # possibly at trial 1, with no trial committed (no ledger)
+                return self.diverged
+            if status not in SUCCEEDED:
+                return None
+            run = load_run(run_dir, verify_digests=False)
+        except RunDirError as e:  # damaged: no objective (the study trial fails, with this reason logged)
+            log.warning("no objective from %s: %s", run_dir, e)
             return None
         metric = self.metric or run.info.get("primary_metric")
         frame = run.metrics[run.metrics["status"] == "ok"]

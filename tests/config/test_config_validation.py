@@ -121,3 +121,19 @@ def test_cli_exits_2_for_a_scalar_learner(tmp_path) -> None:
     assert p.returncode == 2, p.stderr
     assert "config key 'learner'" in p.stderr and "Traceback" not in p.stderr
     assert not run.exists()
+
+
+@pytest.mark.parametrize("override, key, hint", [
+    ("campaign.n_trails=3", "campaign.n_trails", "did you mean 'n_trials'?"),
+    ("experiment=fingr", "experiment", "did you mean 'finger'"),
+    ("object=regular_hexgon", "object", "did you mean 'regular_hexagon'"),
+])
+def test_a_typo_gets_the_nearest_name(override, key, hint) -> None:
+    from ilcframe.config.store import compose_config
+
+    with pytest.raises(ConfigError) as err:
+        compose_config("config", [override])
+    assert err.value.key == key and hint in str(err.value)
+    with pytest.raises(ConfigError) as far:  # nothing close: no guess
+        compose_config("config", ["campaign.zzz=1"])
+    assert "did you mean" not in str(far.value)

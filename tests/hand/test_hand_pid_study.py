@@ -29,7 +29,9 @@ from ilcframe.hand.compare import exact_pid_error
 from ilcframe.hand.ga import GAConfig
 from ilcframe.hand.pid import PIDGains
 from ilcframe.hand.tuner_comparison import compare
+from ilcframe.recording.sweep import job_state
 from ilcframe.runner.manager import TrialManager
+from ilcframe.runner.sweep_objective import Objective
 from ilcframe.runner.sweep_storage import open_storage
 
 GAINS = {"kp": [300.0, 120.0, 40.0], "ki": [20.0, 5.0, 1.0], "kd": [60.0, 30.0, 10.0]}
@@ -96,3 +98,6 @@ def test_unstable_gains_end_the_run_as_diverged(tmp_path):
     assert info["status"] == "diverged" and info["diverged"]["k"] == 1
     ledger = tmp_path / "run" / "ledger.jsonl"
     assert not ledger.exists() or ledger.read_text() == ""
+    # what a study reads of it: the value told for a diverged run, and the job table's row
+    assert Objective(metric=None, reduce="last", diverged=100.0).of_run(tmp_path / "run") == 100.0
+    assert job_state(tmp_path / "run")["status"] == "diverged"
