@@ -28,7 +28,7 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 
 from ilcframe.errors import IlcError, RunDirError
-from ilcframe.recording.run import HYDRA_OVERRIDES, RUN_JSON, Run, load_run, read_overrides
+from ilcframe.recording.run import HYDRA_OVERRIDES, LEDGER, RUN_JSON, Run, load_run, read_overrides
 
 log = logging.getLogger(__name__)
 
@@ -82,7 +82,10 @@ def load_sweep(sweep_dir: str | Path, *, verify_digests: bool = True) -> Sweep:
             overrides = parse_overrides(run.overrides, job_dir)
         except IlcError as exc:
             sweep.problems[job] = str(exc)
-            log.warning("sweep %s: job %s left out: %s", path, job, exc)
+            # a run that diverged in its first trial has nothing to show: expected in a study, not a damage
+            status = _try_json(job_dir / RUN_JSON).get("status")
+            first_diverged = status == "diverged" and not (job_dir / LEDGER).exists()
+            (log.info if first_diverged else log.warning)("sweep %s: job %s left out: %s", path, job, exc)
             continue
         status = run.info.get("status")
         if status == "failed":
@@ -195,10 +198,12 @@ def format_jobs(jobs: pd.DataFrame) -> str:
     Overrides shared by every job are printed once above the table, so each row shows what it sweeps."""
     tokens = [str(o).split() for o in jobs["overrides"]]
     common = [t for t in tokens[0] if all(t in other for other in tokens)] if len(tokens) > 1 else []
+    swept = [[t for t in own if t not in common] for own in tokens]
+    prefix = _shared_key_prefix([t for own in swept for t in own])
     lines = []
-    for (job, r), own in zip(jobs.iterrows(), tokens, strict=True):
+    for (job, r), own in zip(jobs.iterrows(), swept, strict=True):
         r = r.copy()
-        r["overrides"] = " ".join(t for t in own if t not in common)
+        r["overrides"] = " ".join(_short_override(t, prefix) for t in own)
         n_trials = "?" if r["n_trials"] is None or pd.isna(r["n_trials"]) else int(r["n_trials"])
         first, last = _num(r["first"]), _num(r["last"])
         metric = f"{r['metric']}: {first} -> {last}" if isinstance(r["metric"], str) else "-"
@@ -209,9 +214,39 @@ def format_jobs(jobs: pd.DataFrame) -> str:
     header = ["job", "overrides", "status", "trials", "primary metric first -> last", "note"]
     widths = [max(len(x[i]) for x in [header, *lines] if i < len(x)) for i in range(len(header))]
     out = [f"every job: {' '.join(common)}"] if common else []
+    if prefix:
+        out.append(f"swept keys under {prefix} (values to 4 significant digits; the run dirs hold them exactly)")
     out += ["  ".join(h.ljust(w) for h, w in zip(header, widths, strict=True)).rstrip()]
     out += ["  ".join(c.ljust(w) for c, w in zip(line, widths, strict=False)).rstrip() for line in lines]
     return "\n".join(out)
+
+
+def _shared_key_prefix(tokens: list[str]) -> str:
+    """The dotted prefix (of two parts or more, e.g. ``controller.gains.index.``) shared by the keys of ``tokens``
+    when they are two keys or more, else ''."""
+    keys = {t.partition("=")[0] for t in tokens if "=" in t}
+    if len(keys) < 2:
+        return ""
+    parts = [k.split(".") for k in keys]
+    shared = []
+    for column in zip(*parts, strict=False):
+        if len(set(column)) > 1:
+            break
+        shared.append(column[0])
+    shared = shared[: min(len(p) for p in parts) - 1]  # leave every key its own last part
+    return ".".join(shared) + "." if len(shared) >= 2 else ""
+
+
+def _short_override(token: str, prefix: str) -> str:
+    """``token`` for the table: ``prefix`` dropped from its key, a long float value to 4 significant digits."""
+    key, sep, value = token.partition("=")
+    key = key.removeprefix(prefix) if prefix else key
+    if sep and len(value) > 8:
+        try:
+            value = f"{float(value):.4g}"
+        except ValueError:
+            pass
+    return f"{key}{sep}{value}"
 
 
 def _num(x: Any) -> str:

@@ -64,3 +64,20 @@ def test_tune_finger_composes_into_a_study_of_the_three_learning_parameters():
     built = StudySweeper(params=sweeper.params, **study)
     assert built.n_trials == 20 and built.objective == Objective(metric=None, reduce="auc", diverged=None)
     assert type(built.sampler).__name__ == "TPESampler"
+
+
+def test_the_job_table_shortens_a_studys_long_keys_and_floats_only_for_display():
+    import pandas as pd
+
+    from ilcframe.recording.sweep import JOB_COLUMNS
+
+    rows = {str(j): {"overrides": f"controller.gains.index.kp.0={v} controller.gains.index.ki.0={j} experiment=x",
+                     "status": "done", "n_done": 1, "n_trials": 1, "metric": "E", "first": 0.5, "last": 0.25,
+                     "message": None} for j, v in enumerate((930.0666715925304, 12.5))}
+    text = format_jobs(pd.DataFrame.from_dict(rows, orient="index", columns=JOB_COLUMNS))
+    assert "every job: experiment=x" in text and "swept keys under controller.gains.index." in text
+    assert "kp.0=930.1 ki.0=0" in text and "kp.0=12.5 ki.0=1" in text and "930.0666" not in text
+    # one swept key, or a one-part prefix: nothing is dropped
+    grid = {str(j): {**rows[str(j)], "overrides": f"learner.kLP={v} learner.kLD=1"} for j, v in enumerate((0.5, -1))}
+    text = format_jobs(pd.DataFrame.from_dict(grid, orient="index", columns=JOB_COLUMNS))
+    assert "learner.kLP=-1" in text and "swept keys" not in text
