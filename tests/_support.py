@@ -124,3 +124,14 @@ def assert_runs_identical(a: Path, b: Path, n_trials: int) -> None:
         for name in za.files:
             assert za[name].tobytes() == zb[name].tobytes(), (k, name)
     assert not list((b / "logs").glob("*.partial"))
+
+
+def dynamic_window(n: int, dynamic: slice, constant: slice) -> tuple[np.ndarray, np.ndarray]:
+    """(mode, constant_torque) of n samples: DYNAMIC over ``dynamic``, a constant-torque window over ``constant``."""
+    from ilcframe.wholearm.campaign.reference import DYNAMIC
+
+    mode = np.zeros(n, dtype=int)
+    mode[dynamic] = DYNAMIC
+    const = np.zeros(n, dtype=bool)
+    const[constant] = True
+    return mode, const

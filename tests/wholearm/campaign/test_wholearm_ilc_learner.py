@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from _support import dynamic_window
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -152,10 +153,7 @@ def test_caging_parts_do_not_learn_unless_asked(make_reference):
 def test_constant_window_learns_one_number(make_reference):
     # window 20..39: quasi-static lead 20..29 then dynamic 30..39; the constant is a scalar secant on window costs
     n = 60
-    mode = np.zeros(n, dtype=int)
-    mode[30:40] = DYNAMIC
-    const = np.zeros(n, dtype=bool)
-    const[20:40] = True
+    mode, const = dynamic_window(n, slice(30, 40), slice(20, 40))
     lo, hi = np.zeros(n), np.ones(n)
     lo[30:40], hi[30:40] = -1.0, 0.2  # dynamic part: the torque must stay above 0.2
     tau1 = np.full(n, 0.5)
@@ -176,10 +174,7 @@ def test_constant_window_learns_one_number(make_reference):
 def _lead_and_push(make_reference, push_lo, push_hi):
     """Lead 20..29 (quasi-static, range [0, 0.8]) and push 30..39 (dynamic, range as given) at 0.5 / 0.6 N m."""
     n = 60
-    mode = np.zeros(n, dtype=int)
-    mode[30:40] = DYNAMIC
-    const = np.zeros(n, dtype=bool)
-    const[20:40] = True
+    mode, const = dynamic_window(n, slice(30, 40), slice(20, 40))
     lo, hi = np.zeros(n), np.ones(n)
     hi[20:30] = 0.8
     lo[30:40], hi[30:40] = push_lo, push_hi

@@ -4,17 +4,14 @@ torque finger's feedforward at the first constant-torque window that holds a dyn
 from __future__ import annotations
 
 import numpy as np
+from _support import dynamic_window
 
 from ilcframe.wholearm.campaign.record import push_constants
-from ilcframe.wholearm.campaign.reference import DYNAMIC
 
 
 def test_push_and_lead_constants_are_read_from_their_window(make_reference):
     n = 60
-    mode = np.zeros(n, dtype=int)
-    mode[30:40] = DYNAMIC
-    const = np.zeros(n, dtype=bool)
-    const[20:40] = True
+    mode, const = dynamic_window(n, slice(30, 40), slice(20, 40))
     ref = make_reference(n=n, switch_at=None, mode=mode, constant=const)
     tau = np.linspace(0.0, 0.59, n)
     tau[20:30], tau[30:40] = 0.21, 0.34  # a split window: lead and push learned apart
@@ -23,10 +20,7 @@ def test_push_and_lead_constants_are_read_from_their_window(make_reference):
 
 def test_a_push_without_lead_and_a_plan_without_push(make_reference):
     n = 40
-    mode = np.zeros(n, dtype=int)
-    mode[10:20] = DYNAMIC
-    const = np.zeros(n, dtype=bool)
-    const[10:20] = True
+    mode, const = dynamic_window(n, slice(10, 20), slice(10, 20))
     tau = np.full(n, 0.3)
     assert push_constants(mode, const, tau) == {"push_torque_Nm": 0.3}
     assert push_constants(np.zeros(n, dtype=int), np.zeros(n, dtype=bool), tau) == {}
