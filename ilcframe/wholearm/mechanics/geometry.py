@@ -161,18 +161,22 @@ def _segments_cross(p1: np.ndarray, p2: np.ndarray, q1: np.ndarray, q2: np.ndarr
     return bool(d1 * d2 < 0 and d3 * d4 < 0)
 
 
-def separation(a: np.ndarray, b: np.ndarray) -> float:
+def separation(
+    a: np.ndarray, b: np.ndarray, normals_a: np.ndarray | None = None, normals_b: np.ndarray | None = None
+) -> float:
     """Separating-axis value of convex CCW polygons ``a`` (n, 2) and ``b`` (m, 2), in metres.
 
     The maximum over all edge normals of either polygon of the gap between the two projections:
-    > 0 apart, 0 touching, < 0 overlapping (then it is minus the penetration depth).
+    > 0 apart, 0 touching, < 0 overlapping (then it is minus the penetration depth). ``normals_a`` /
+    ``normals_b``: the polygons' :func:`outward_normals`, if the caller has them already.
     """
-    return max(_edge_separation(a, b)[0], _edge_separation(b, a)[0])
+    return max(_edge_separation(a, b, normals_a)[0], _edge_separation(b, a, normals_b)[0])
 
 
-def _edge_separation(a: np.ndarray, b: np.ndarray) -> tuple[float, int, int]:
+def _edge_separation(a: np.ndarray, b: np.ndarray, normals: np.ndarray | None = None) -> tuple[float, int, int]:
     """Best separating edge of ``a`` against ``b``: (gap, edge index of a, deepest vertex index of b)."""
-    normals = outward_normals(a)
+    if normals is None:
+        normals = outward_normals(a)
     # gaps[i, j] = distance of b's vertex j outside a's edge i
     gaps = np.einsum("ik,ijk->ij", normals, b[None, :, :] - a[:, None, :])
     deepest = np.argmin(gaps, axis=1)

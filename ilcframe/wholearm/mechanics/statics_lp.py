@@ -148,6 +148,7 @@ class ClarabelTorqueRange(_Base):
         super().__init__(tau_limit, **kw)  # type: ignore[arg-type]
         self.settings = clarabel.DefaultSettings()
         self.settings.verbose = False
+        self._zero_P: dict[int, sp.csc_matrix] = {}  # the LP's (empty) quadratic term, per problem size
 
     def solve(self, problem: StaticsProblem) -> TorqueRange:
         """Torque range (eq. 3) of one configuration."""
@@ -169,15 +170,18 @@ class ClarabelTorqueRange(_Base):
             h += [[self.tau_limit - problem.g_V], [self.tau_limit + problem.g_V]]
         M = np.vstack(rows)
         hv = np.concatenate([np.asarray(x, dtype=float) for x in h])
-        Z = np.zeros_like(Aeq)
-        ZM = np.zeros_like(M)
-        A = np.block([[Aeq, Z], [Z, Aeq], [M, ZM], [ZM, M]])
+        r = len(M)
+        A = np.zeros((8 + 2 * r, 2 * k))  # [[Aeq, 0], [0, Aeq], [M, 0], [0, M]]
+        A[:4, :k] = A[4:8, k:] = Aeq
+        A[8 : 8 + r, :k] = A[8 + r :, k:] = M
         b = np.r_[beq, beq, hv, hv]
         q = np.zeros(2 * k)
         q[n], q[k + n] = -1.0, 1.0  # minimise -tau_hi + tau_lo
         cones = [clarabel.ZeroConeT(8), clarabel.NonnegativeConeT(2 * len(hv))]
-        P = sp.csc_matrix((2 * k, 2 * k))
-        result = clarabel.DefaultSolver(P, q, sp.csc_matrix(A), b, cones, self.settings).solve()
+        P = self._zero_P.get(2 * k)
+        if P is None:
+            P = self._zero_P[2 * k] = sp.csc_matrix((2 * k, 2 * k))
+        result = clarabel.DefaultSolver(P, q, _csc(A), b, cones, self.settings).solve()
         status = str(result.status)
         if status in self._OK:
             x = np.asarray(result.x, dtype=float)
@@ -185,6 +189,16 @@ class ClarabelTorqueRange(_Base):
         if status not in self._INFEASIBLE:
             log.warning("torque range: Clarabel returned status %s; reporting an empty range", status)
         return empty_range(n, status)
+
+
+def _csc(A: np.ndarray) -> sp.csc_matrix:
+    """``sp.csc_matrix(A)`` of a dense matrix (the same canonical arrays), without its generic conversion path,
+    which cost more than the solve here."""
+    nz = A.T != 0  # column-major: row j of A.T is column j of A
+    indptr = np.zeros(A.shape[1] + 1, dtype=np.int32)
+    np.cumsum(nz.sum(axis=1), out=indptr[1:])
+    _, rows = np.nonzero(nz)
+    return sp.csc_matrix((A.T[nz], rows.astype(np.int32), indptr), shape=A.shape)
 
 
 LP_BACKENDS: dict[str, type[_Base]] = {"cvxpy": CvxpyTorqueRange, "clarabel": ClarabelTorqueRange}

@@ -31,7 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ilcframe.wholearm.mechanics.contacts import Contact
-from ilcframe.wholearm.mechanics.geometry import cross2, rot, separation, transform
+from ilcframe.wholearm.mechanics.geometry import cross2, outward_normals, rot, separation, transform
 from ilcframe.wholearm.mechanics.layout import ObjectLayout, RigLayout
 from ilcframe.wholearm.mechanics.scene import finger_polygon
 
@@ -79,8 +79,14 @@ class Geometry:
         self.obj = obj
         self.env = {name: poly for name, poly in rig.environment}
         self.joints = rig.joints
-        self._key: bytes | None = None  # one-entry cache of the world polygons of the last q
+        # One-entry cache keyed by the bytes of the last q: its world polygons and what is derived from them.
+        # The planner asks for many features, separations and Jacobian rows at one q in a row (Newton steps,
+        # checks, eq. 1, the torque range), so each is computed once per q, with the same arithmetic as uncached.
+        self._key: bytes | None = None
         self._world: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None
+        self._vertex_edges: dict[Feature, tuple[np.ndarray, np.ndarray, np.ndarray, float]] = {}
+        self._separations: dict[str, float] | None = None
+        self._env_normals = [outward_normals(poly) for poly in self.env.values()]
 
     # ------------------------------------------------------------------------------------------ polygons
     def _polygons(self, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -94,6 +100,8 @@ class Geometry:
                 finger_polygon(self.rig, 1, float(q[1])),
             )
             self._key = key
+            self._vertex_edges = {}
+            self._separations = None
         return self._world
 
     def object_polygon(self, q: np.ndarray) -> np.ndarray:
@@ -107,6 +115,9 @@ class Geometry:
     def _vertex_edge(self, f: Feature, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """(vertex p (2,), edge start a (2,), outward edge normal n_e (2,), edge length)."""
         polys = self._polygons(q)
+        hit = self._vertex_edges.get(f)
+        if hit is not None:
+            return hit
         obj = polys[0]
         other = self.env[f.body] if f.finger is None else polys[1 + f.finger]
         vpoly, epoly = (obj, other) if f.owner == "object" else (other, obj)
@@ -115,7 +126,8 @@ class Geometry:
         e = b - a
         length = float(np.hypot(*e))
         n_e = np.array([e[1], -e[0]]) / length
-        return vpoly[f.vertex], a, n_e, length
+        hit = self._vertex_edges[f] = (vpoly[f.vertex], a, n_e, length)
+        return hit
 
     # ------------------------------------------------------------------------------------------ features
     def gap(self, f: Feature, q: np.ndarray) -> float:
@@ -200,11 +212,18 @@ class Geometry:
         """Separating-axis value (m) of the object against every environment polygon and finger link, and of
         the two links against each other ("links"): > 0 apart, 0 touching, < 0 overlapping."""
         obj, fl, fr = self._polygons(q)
-        out = {name: separation(obj, poly) for name, poly in self.env.items()}
-        out["left"] = separation(obj, fl)
-        out["right"] = separation(obj, fr)
-        out["links"] = separation(fl, fr)
-        return out
+        if self._separations is None:
+            n_obj, n_left, n_right = (outward_normals(poly) for poly in (obj, fl, fr))
+            out = {
+                name: separation(obj, poly, n_obj, n_env)
+                for (name, poly), n_env in zip(self.env.items(), self._env_normals)
+            }
+            out["left"] = separation(obj, fl, n_obj, n_left)
+            out["right"] = separation(obj, fr, n_obj, n_right)
+            out["links"] = separation(fl, fr, n_left, n_right)
+            self._separations = out
+        return dict(self._separations)
 
     def world_com(self, q: np.ndarray) -> np.ndarray:
         return rot(q[4]) @ self.obj.com + q[2:4]
+
