@@ -159,13 +159,13 @@ class ClarabelTorqueRange(_Base):
         Aeq[:3, :n] = problem.G
         Aeq[3, :n] = -problem.J_T
         Aeq[3, n] = 1.0
-        beq = np.r_[-problem.g_O, problem.g_T]
+        beq = np.append(-problem.g_O, problem.g_T)  # np.r_ costs more than the solve's setup here
         # inequalities of one copy, as rows of  M x <= h
         I = np.eye(k)
         rows = [-I[:n], I[:n], I[n:], -I[n:]]
         h = [np.full(n, -self.force_margin), np.full(n, self.force_cap), [self.tau_limit], [self.tau_limit]]
         if self.limit_velocity_finger:
-            jv = np.r_[problem.J_V, 0.0][None, :]
+            jv = np.append(problem.J_V, 0.0)[None, :]
             rows += [jv, -jv]
             h += [[self.tau_limit - problem.g_V], [self.tau_limit + problem.g_V]]
         M = np.vstack(rows)
@@ -174,7 +174,7 @@ class ClarabelTorqueRange(_Base):
         A = np.zeros((8 + 2 * r, 2 * k))  # [[Aeq, 0], [0, Aeq], [M, 0], [0, M]]
         A[:4, :k] = A[4:8, k:] = Aeq
         A[8 : 8 + r, :k] = A[8 + r :, k:] = M
-        b = np.r_[beq, beq, hv, hv]
+        b = np.concatenate((beq, beq, hv, hv))
         q = np.zeros(2 * k)
         q[n], q[k + n] = -1.0, 1.0  # minimise -tau_hi + tau_lo
         cones = [clarabel.ZeroConeT(8), clarabel.NonnegativeConeT(2 * len(hv))]

@@ -27,6 +27,9 @@ from ilcframe.wholearm.mechanics.statics import TorqueRange, statics_problem
 from ilcframe.wholearm.mechanics.statics_lp import torque_range_solver
 from ilcframe.wholearm.planning.features import Feature, Geometry, split
 
+#: eq. 1 solutions remembered (cleared when full; a motion revisits only the last configuration or two)
+RATES_CACHE_SIZE = 32
+
 Features = tuple[Feature, ...]
 
 
@@ -50,6 +53,7 @@ class Mechanics:
         self.tie_break = tie_break
         self.newton_tol = newton_tol
         self.max_condition = rig.mechanics.max_condition
+        self._rates: dict[tuple, MotionSolution] = {}
 
     # ------------------------------------------------------------------------------------------ eq. 1
     def project(self, S: Features, q: np.ndarray, V: int, iters: int = 12) -> Projection:
@@ -93,9 +97,19 @@ class Mechanics:
         return J[:, :3].T.copy(), -J[:, 3 + V], -J[:, 3 + (1 - V)]
 
     def rates(self, S: Features, q: np.ndarray, V: int, thetadot_V: float = 1.0) -> MotionSolution:
-        """Eq. 1: object twist and theta_T rate for ``thetadot_V``; SingularContactError if singular."""
-        G, JV, JT = self.matrices(S, q, V)
-        return solve_motion(G, JV, JT, thetadot_V, max_condition=self.max_condition, consistency_tol=1e-6)
+        """Eq. 1: object twist and theta_T rate for ``thetadot_V``; SingularContactError if singular.
+
+        Remembered for the last few (S, q, V, thetadot_V): a motion step checks eq. 1 at its configuration
+        and the next step's predictor asks for the same rates there again."""
+        key = (S, np.asarray(q, dtype=float).tobytes(), V, thetadot_V)
+        sol = self._rates.get(key)
+        if sol is None:
+            G, JV, JT = self.matrices(S, q, V)
+            sol = solve_motion(G, JV, JT, thetadot_V, max_condition=self.max_condition, consistency_tol=1e-6)
+            if len(self._rates) >= RATES_CACHE_SIZE:
+                self._rates.clear()
+            self._rates[key] = sol
+        return sol
 
     def qdot(self, S: Features, q: np.ndarray, V: int, thetadot_V: float = 1.0) -> np.ndarray:
         """dq/dt (5,) from eq. 1 (joint rates first, then the object twist)."""
