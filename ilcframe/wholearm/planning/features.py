@@ -226,4 +226,3 @@ class Geometry:
 
     def world_com(self, q: np.ndarray) -> np.ndarray:
         return rot(q[4]) @ self.obj.com + q[2:4]
-

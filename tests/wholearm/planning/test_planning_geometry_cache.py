@@ -1,5 +1,5 @@
-"""The planner's per-configuration caches (``planning.features.Geometry``) and the LP's sparse matrix give the same
-numbers as computing afresh.
+"""The planner's per-configuration caches (``planning.features.Geometry``, ``Mechanics.rates``) and the LP's sparse
+matrix give the same numbers as computing afresh.
 
 References: a fresh :class:`Geometry` per configuration (no cache can be stale in it) and the mechanics module's
 uncached ``separation``; ``scipy.sparse.csc_matrix`` for the LP matrix. All comparisons exact (the caches must
@@ -14,6 +14,7 @@ import scipy.sparse as sp
 from ilcframe.wholearm.mechanics.geometry import separation
 from ilcframe.wholearm.mechanics.statics_lp import _csc
 from ilcframe.wholearm.planning.features import Feature, Geometry
+from ilcframe.wholearm.planning.mechanics import RATES_CACHE_SIZE, Mechanics
 
 
 def _features(geo: Geometry, q: np.ndarray) -> list[Feature]:
@@ -53,3 +54,18 @@ def test_lp_matrix_equals_scipys(rng):
         assert ours.shape == ref.shape and ours.has_sorted_indices
         assert np.array_equal(ours.indptr, ref.indptr) and np.array_equal(ours.indices, ref.indices)
         assert np.array_equal(ours.data, ref.data)
+
+
+def test_remembered_rates_equal_fresh_ones(setups, rng):
+    s = setups["asym_hexagon"]
+    mech = Mechanics(s.rig, s.obj)
+    q0 = s.q_init
+    S = mech.geo.touching(q0, mech.rig.mechanics.contact_tol_m)
+    kept = S[:4]  # the floor pair and one finger: eq. 1 determined with the other finger as V
+    qs = [mech.project(kept, q0 + rng.normal(0, 1e-3, 5), 0).q for _ in range(3)]
+    # revisits, a different rate, and more configurations than the cache holds
+    order = [qs[0], qs[1], qs[0], qs[2]] + [qs[1]] * 2 + [q0 + 1e-6 * i for i in range(RATES_CACHE_SIZE + 2)] + qs
+    for i, q in enumerate(order):
+        rate = 1.0 if i % 3 else -0.5
+        got, fresh = mech.rates(kept, q, 0, rate), Mechanics(s.rig, s.obj).rates(kept, q, 0, rate)
+        assert np.array_equal(got.xdot_O, fresh.xdot_O) and got.thetadot_T == fresh.thetadot_T
