@@ -114,8 +114,13 @@ def test_table3_within_20_percent(hand, refs):
     for r in rows:
         assert 0.8 <= r.ratio <= 1.2, r
         assert r.E_sim == pytest.approx(r.E_exact, rel=1e-4)
+    # same geometry and gains: the masses cancel (Table 3), exactly in the closed form; the two simulations (BDF,
+    # adaptive steps that differ with the masses) agree to the 1e-4 that each keeps to the closed form (this VM's
+    # CPU gave 1.6e-5 between them on 2026-12-21; session 4's CI machine gave less than 1e-5)
+    exact = {r.finger: r.E_exact for r in rows}
+    assert exact["ring"] == pytest.approx(exact["index"], rel=1e-12)
     by = {r.finger: r.E_sim for r in rows}
-    assert by["ring"] == pytest.approx(by["index"], rel=1e-5)  # same geometry and gains: masses cancel (Table 3)
+    assert by["ring"] == pytest.approx(by["index"], rel=1e-4)
 
 
 def test_pid_overshoots_and_oscillates_like_the_paper(hand, refs):
