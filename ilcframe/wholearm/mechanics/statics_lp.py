@@ -159,7 +159,7 @@ class ClarabelTorqueRange(_Base):
         Aeq[:3, :n] = problem.G
         Aeq[3, :n] = -problem.J_T
         Aeq[3, n] = 1.0
-        beq = np.append(-problem.g_O, problem.g_T)  # np.r_ costs more than the solve's setup here
+        beq = np.append(-problem.g_O, problem.g_T)  # not np.r_: its index machinery showed in profiles here
         # inequalities of one copy, as rows of  M x <= h
         I = np.eye(k)
         rows = [-I[:n], I[:n], I[n:], -I[n:]]

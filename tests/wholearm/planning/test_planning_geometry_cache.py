@@ -61,7 +61,7 @@ def test_remembered_rates_equal_fresh_ones(setups, rng):
     mech = Mechanics(s.rig, s.obj)
     q0 = s.q_init
     S = mech.geo.touching(q0, mech.rig.mechanics.contact_tol_m)
-    kept = S[:4]  # the floor pair and one finger: eq. 1 determined with the other finger as V
+    kept = S[:4]  # G_init's four contacts (the floor pair, both fingers): eq. 1 determined with V = left
     qs = [mech.project(kept, q0 + rng.normal(0, 1e-3, 5), 0).q for _ in range(3)]
     # revisits, a different rate, and more configurations than the cache holds
     order = [qs[0], qs[1], qs[0], qs[2]] + [qs[1]] * 2 + [q0 + 1e-6 * i for i in range(RATES_CACHE_SIZE + 2)] + qs
