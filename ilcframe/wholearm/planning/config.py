@@ -17,6 +17,8 @@ FINGER_INDEX = {"left": 0, "right": 1}
 #: tie-break strategies of eqs. 4-5 the planner accepts: the mechanics module's, plus "search" (on a tie the
 #: planner draws either finger, so the network explores both assignments)
 PLANNER_TIE_BREAKS = (*TIE_BREAKS, "search")
+#: how phase 1 picks the subgoal of a uniform expansion
+SELECTIONS = ("subgoal", "cell")
 
 
 @dataclass(frozen=True)
@@ -91,6 +93,15 @@ class SearchConfig:
     travel_max_deg: float = 40.0
     #: probability of expanding the subgoal nearest the goal instead of a uniformly drawn one
     goal_bias: float = 0.2
+    #: how a uniform expansion picks its subgoal: "subgoal" (every subgoal alike) or "cell" (a cell of the object
+    #: pose grid alike, then a subgoal in it: dense clusters no longer take most of the expansions)
+    selection: str = "cell"
+    #: the cells of ``selection: cell``: object x and y in steps of ``cell_mm``, orientation of ``cell_deg``
+    cell_mm: float = 20.0
+    cell_deg: float = 20.0
+    #: every new subgoal where gravity alone would turn the object toward the goal orientation (one
+    #: environment vertex) gets one simulated caging release at once
+    eager_caging: bool = True
     #: eqs. 4-5 tie-break ("search": either finger, drawn at random)
     tie_break: str = "keep"
     #: a new contact is an overlap deeper than this (m); the motion stops just before it
@@ -130,6 +141,8 @@ class SearchConfig:
             "needs 0 < min <= travel_max_deg",
         )
         check(0 <= self.goal_bias < 1, "goal_bias", "must be in [0, 1)")
+        check(self.selection in SELECTIONS, "selection", repr(self.selection), ", ".join(SELECTIONS))
+        check(self.cell_mm > 0 and self.cell_deg > 0, "cell_mm", "cell_mm and cell_deg must be > 0")
         check(
             self.tie_break in PLANNER_TIE_BREAKS,
             "tie_break",

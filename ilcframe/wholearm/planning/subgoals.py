@@ -2,7 +2,12 @@
 
     network = {G_init}
     repeat until a subgoal reaches G_goal or the budget (subgoals, expansions, seconds) is spent:
-        pick a subgoal s: uniformly, or with probability ``goal_bias`` one of the 5 nearest the goal
+        if a new subgoal is owed an eager caging release (``eager_caging``: it touches the environment at one
+            object vertex and gravity's moment about it turns the object toward the goal orientation): simulate
+            that release from it, and go on with the next iteration
+        pick a subgoal s: with probability ``goal_bias`` one of the 5 nearest the goal; otherwise uniformly
+            (``selection: subgoal``) or a uniformly drawn cell of the object pose grid (x, y in ``cell_mm``,
+            phi in ``cell_deg``), then a subgoal in it (``selection: cell``)
         with probability ``sim_probability`` (not on goal-biased draws): a simulated dynamic push or caging
             release from s (:mod:`ilcframe.wholearm.planning.dynamic`); otherwise:
         draw a kept contact set S among the contacts touching at s (|S| >= 4: eq. 1 determines the motion;
@@ -15,6 +20,13 @@
         follow it (:mod:`ilcframe.wholearm.planning.motion`) until the contact state changes, equilibrium is lost, the
             goal is reached or the travel is used up; its end (contacts closed exactly) is a new subgoal
 
+Why cells and eager caging (docs/planner.md "Search strategies"): uniform selection over subgoals spends the
+budget where subgoals are dense, and a dynamic push that throws the object somewhere makes a dense cluster there
+that then draws most expansions; drawing a cell first spreads them over the object poses reached. Caging is the
+one transition gravity makes; under uniform selection the few subgoals where it leads on toward the goal are
+rarely drawn for it. A motion followed from a subgoal before with the same kept contacts, direction and no
+shorter travel is not followed again (the same steps reach the same event), which leaves the network unchanged.
+
 Every subgoal keeps the motion that reached it, so the network is a tree rooted at G_init; the path to the
 goal is unique and phase 2 re-traces it. The velocity finger of each motion is decided when the motion is
 made, so "the control modes between consecutive subgoals" are the motions' V. All randomness comes from one
@@ -26,6 +38,7 @@ nearest the goal.
 
 from __future__ import annotations
 
+import copy
 import itertools
 import logging
 import time
@@ -112,6 +125,8 @@ class Network:
     elapsed_s: float
     events: Counter = field(default_factory=Counter)
     start_failures: Counter = field(default_factory=Counter)
+    #: per expanded subgoal: what its expansions did (the diagnosis of a failed search)
+    outcomes: dict[int, Outcomes] = field(default_factory=dict)
 
     def path(self) -> list[Subgoal]:
         """Subgoals from G_init to the goal (raises if there is none)."""
@@ -225,9 +240,7 @@ class SubgoalSearch:
         return np.array(q, dtype=float)
 
     def _duplicate(self, sub: Subgoal, nodes: list[Subgoal]) -> bool:
-        return any(
-            n.state == sub.state and np.max(np.abs(n.q - sub.q)) < self.cfg.duplicate_tol for n in nodes
-        )
+        return any(n.state == sub.state and np.max(np.abs(n.q - sub.q)) < self.cfg.duplicate_tol for n in nodes)
 
     def closed(self, node: Subgoal) -> Features:
         """The touching features that are exactly closed at the subgoal (|gap| <= ``CLOSED_TOL_M``): the only
@@ -249,9 +262,7 @@ class SubgoalSearch:
         return out
 
     # ------------------------------------------------------------------------------------------ one expansion
-    def draw_motion(
-        self, node: Subgoal, rng: np.random.Generator, failures: Counter
-    ) -> tuple[Kept, int, float] | None:
+    def draw_motion(self, node: Subgoal, rng: np.random.Generator, failures: Counter) -> tuple[Kept, int, float] | None:
         """A startable (kept, sign, travel) at ``node``, or None after ``tries_per_expansion`` attempts."""
         sets = self.kept_sets(node)
         if not sets:
@@ -315,23 +326,36 @@ class SubgoalSearch:
         kept, sign = cands[int(rng.choice(len(cands), p=p))]
         return kept, sign, np.deg2rad(self.cfg.travel_max_deg)
 
-    def caging_possible(self, node: Subgoal) -> bool:
-        """The object touches the environment at one of its vertices only, and gravity turns it about it."""
+    def gravity_turn(self, node: Subgoal) -> float:
+        """Gravity's moment (N m, CCW > 0) on the object about its environment vertex if it touches the
+        environment at one of its vertices only; 0 otherwise."""
         env = [f for f in node.touching if f.finger is None]
         if not env or any(f.owner != "object" for f in env) or len({f.vertex for f in env}) != 1:
-            return False
+            return 0.0
         pivot = self.m.geo.object_polygon(node.q)[env[0].vertex]
         arm = self.m.geo.world_com(node.q) - pivot
-        return bool(
-            abs(arm[0] * self.m.rig.gravity[1] - arm[1] * self.m.rig.gravity[0]) * self.m.obj.mass > 1e-3
-        )
+        return float((arm[0] * self.m.rig.gravity[1] - arm[1] * self.m.rig.gravity[0]) * self.m.obj.mass)
 
-    def draw_sim(self, node: Subgoal, rng: np.random.Generator, failures: Counter) -> SimAction | None:
-        """A dynamic push or a caging release from ``node`` (see :mod:`ilcframe.wholearm.planning.dynamic`)."""
+    def caging_possible(self, node: Subgoal) -> bool:
+        """The object touches the environment at one of its vertices only, and gravity turns it about it."""
+        return abs(self.gravity_turn(node)) > 1e-3
+
+    def caging_toward_goal(self, node: Subgoal) -> bool:
+        """Caging is possible at ``node`` and gravity turns the object toward the goal orientation."""
+        want = self.goal.pose[2] - node.q[4]
+        want = (want + np.pi) % (2 * np.pi) - np.pi
+        return bool(self.gravity_turn(node) * want > 1e-3 * abs(want))
+
+    def draw_sim(
+        self, node: Subgoal, rng: np.random.Generator, failures: Counter, kind: str | None = None
+    ) -> SimAction | None:
+        """A dynamic push or a caging release from ``node`` (see :mod:`ilcframe.wholearm.planning.dynamic`);
+        ``kind`` "push" / "release", or None: drawn."""
         cfg = self.cfg
         C = self.closed(node)
-        p_release = cfg.caging_probability if self.caging_possible(node) else 0.5
-        kind = "release" if rng.random() < p_release else "push"
+        if kind is None:
+            p_release = cfg.caging_probability if self.caging_possible(node) else 0.5
+            kind = "release" if rng.random() < p_release else "push"
         asg = self.m.assignment(C, node.q, node.velocity_finger)
         V = int(rng.integers(2)) if asg.tie and cfg.tie_break == "search" else asg.velocity_finger
         T = 1 - V
@@ -365,27 +389,36 @@ class SubgoalSearch:
         failures: Counter = Counter()
         expansions = 0
         self.outcomes: dict[int, Outcomes] = {}  # per expanded subgoal: how its motions ended or failed to start
+        self._followed: dict[tuple, tuple[float, Motion]] = {}  # (subgoal, kept, sign) -> (travel, motion)
         goal_index = 0 if root.goal_distance <= 1 and self.min_switches == 0 else None
+        cage_queue: list[Subgoal] = []  # new subgoals owed an eager caging release
+        cells: dict[tuple[int, int, int], list[Subgoal]] = {}  # selection "cell": object pose cell -> subgoals
+        keys: list[tuple[int, int, int]] = []  # the cells in the order they were first reached
+        self._file(root, cells, keys)
         while goal_index is None:
-            if (
-                len(nodes) >= cfg.max_subgoals
-                or expansions >= cfg.max_expansions
-                or self.clock() - t0 > cfg.max_time_s
-            ):
+            if len(nodes) >= cfg.max_subgoals or expansions >= cfg.max_expansions or self.clock() - t0 > cfg.max_time_s:
                 break
             expansions += 1
-            biased = rng.random() < cfg.goal_bias
-            if biased:
+            caging = bool(cage_queue)
+            biased = not caging and rng.random() < cfg.goal_bias
+            if caging:
+                node = cage_queue.pop()
+            elif biased:
                 near = sorted(nodes, key=lambda n: n.goal_distance)[:GOAL_BIAS_POOL]
-                w = (
-                    1.0 / (1.0 + np.array([n.depth for n in near], dtype=float)) ** 2
-                )  # shallow first: short paths
+                w = 1.0 / (1.0 + np.array([n.depth for n in near], dtype=float)) ** 2  # shallow first: short paths
                 node = near[int(rng.choice(len(near), p=w / w.sum()))]
+            elif cfg.selection == "cell":
+                members = cells[keys[int(rng.integers(len(keys)))]]
+                node = members[int(rng.integers(len(members)))]
             else:
                 node = nodes[int(rng.integers(len(nodes)))]
             tally = self.outcomes.setdefault(node.index, Outcomes())
             before = Counter(failures)
-            motion = self._expand(node, biased, rng, failures, events)
+            motion = (
+                self._release(node, rng, failures, events)
+                if caging
+                else self._expand(node, biased, rng, failures, events)
+            )
             tally.starts.update(failures - before)
             if motion is None:
                 continue
@@ -395,9 +428,12 @@ class SubgoalSearch:
                 failures["duplicate"] += 1
                 continue
             nodes.append(sub)
+            self._file(sub, cells, keys)
+            if cfg.eager_caging and self.caging_toward_goal(sub):
+                cage_queue.append(sub)
             if sub.goal_distance <= 1.0 + 1e-9 and sub.swaps >= self.min_switches:
                 goal_index = sub.index
-        net = Network(nodes, goal_index, expansions, self.clock() - t0, events, failures)
+        net = Network(nodes, goal_index, expansions, self.clock() - t0, events, failures, outcomes=self.outcomes)
         if goal_index is None:
             raise InfeasiblePlanError(self.failure_message(net))
         log.info(
@@ -408,6 +444,19 @@ class SubgoalSearch:
         )
         return net
 
+    def _file(self, sub: Subgoal, cells: dict, keys: list) -> None:
+        """Put ``sub`` into its cell of the object pose grid (``cell_mm``, ``cell_deg``)."""
+        c = self.cfg
+        key = (
+            int(np.floor(sub.q[2] * 1e3 / c.cell_mm)),
+            int(np.floor(sub.q[3] * 1e3 / c.cell_mm)),
+            int(np.floor(np.rad2deg(sub.q[4]) / c.cell_deg)),
+        )
+        if key not in cells:
+            cells[key] = []
+            keys.append(key)
+        cells[key].append(sub)
+
     def _expand(
         self, node: Subgoal, biased: bool, rng: np.random.Generator, failures: Counter, events: Counter
     ) -> Motion | SimMotion | None:
@@ -417,24 +466,52 @@ class SubgoalSearch:
             action = self.draw_sim(node, rng, failures)
             if action is None:
                 return None
-            motion = self.sim.run(node.q, self.closed(node), action)
-            events[motion.event] += 1
-            if motion.event not in SIM_KINDS.values():
-                failures[motion.event] += 1
-                return None
-            if motion.travel < 1e-3:
-                failures["sim_no_change"] += 1
-                return None
-            return motion
+            return self._simulated(node, action, failures, events)
         drawn = (self.draw_goal_motion(node, rng) if biased else None) or self.draw_motion(node, rng, failures)
         if drawn is None:
             return None
         kept, sign, travel = drawn
-        motion = self.follower.follow(kept, node.q, sign, travel, self.goal)
+        motion = self._follow(node, kept, sign, travel)
         events[motion.event] += 1
         if motion.travel < 10 * self.follower.s.event_tol_rad:
             failures[f"no_travel_{motion.event}"] += 1
             self.outcomes.setdefault(node.index, Outcomes()).motions.append(self._outcome(node, motion))
+            return None
+        return motion
+
+    def _follow(self, node: Subgoal, kept: Kept, sign: int, travel: float) -> Motion:
+        """``Follower.follow`` from ``node``; a motion followed from there before with the same kept contacts,
+        direction and no shorter travel is handed back as a copy instead of followed again. That is exact:
+        a motion is a function of its inputs, and one that ended at an event before its travel ran out (with a
+        full step to spare) takes the same steps to the same event under any longer travel. Half the
+        expansions of a roll search re-draw such a motion (its end is then a duplicate subgoal)."""
+        key = (node.index, kept, sign)
+        seen = self._followed.get(key)
+        if seen is not None:
+            t_seen, m_seen = seen
+            full = (len(m_seen.path_theta) + 1) * self.follower.s.step_rad
+            if m_seen.event != "travel" and travel >= t_seen >= full:
+                return copy.deepcopy(m_seen)
+        motion = self.follower.follow(kept, node.q, sign, travel, self.goal)
+        self._followed[key] = (travel, copy.deepcopy(motion))  # before make_subgoal closes its end in place
+        return motion
+
+    def _release(self, node: Subgoal, rng: np.random.Generator, failures: Counter, events: Counter) -> SimMotion | None:
+        """A simulated caging release from ``node``, or None (why: in ``failures``)."""
+        action = self.draw_sim(node, rng, failures, kind="release")
+        if action is None:
+            return None
+        return self._simulated(node, action, failures, events)
+
+    def _simulated(self, node: Subgoal, action: SimAction, failures: Counter, events: Counter) -> SimMotion | None:
+        """Simulate ``action`` from ``node``: the motion if it moved the object into a closable state."""
+        motion = self.sim.run(node.q, self.closed(node), action)
+        events[motion.event] += 1
+        if motion.event not in SIM_KINDS.values():
+            failures[motion.event] += 1
+            return None
+        if motion.travel < 1e-3:
+            failures["sim_no_change"] += 1
             return None
         return motion
 
@@ -468,8 +545,7 @@ class SubgoalSearch:
         blocking = {k: v for k, v in net.events.items() if k in (*BLOCKING_EVENTS, "equilibrium_lost")}
         reached_but_few_swaps = [s for s in net.subgoals if s.goal_distance <= 1.0]
         lines = [
-            f"no plan from G_init to G_goal within the budget ({', '.join(budget) or 'budget'}; "
-            f"seed {cfg.seed}).",
+            f"no plan from G_init to G_goal within the budget ({', '.join(budget) or 'budget'}; seed {cfg.seed}).",
             f"explored: {len(net.subgoals)} subgoals in {net.n_states()} contact states from "
             f"{net.expansions} "
             f"expansions in {net.elapsed_s:.1f} s; motions ended by {dict(net.events)}; "
@@ -479,7 +555,7 @@ class SubgoalSearch:
             f"{[f.label() for f in best.touching]}.",
             f"blocking constraints along the motions: {blocking or 'none'}; motions out of the 5 subgoals "
             f"nearest the goal ended by {dict(children) or 'nothing (no startable motion)'}.",
-            self.progress_diagnosis(near),
+            self.progress_diagnosis(near, net.outcomes),
         ]
         if reached_but_few_swaps:
             lines.append(
@@ -487,18 +563,16 @@ class SubgoalSearch:
                 f"required "
                 f"{self.min_switches} control-mode swap(s) (goal.min_mode_switches)."
             )
-        lines.append(
-            "raise planner.search budgets, try another planner.search.seed, or relax the goal tolerances."
-        )
+        lines.append("raise planner.search budgets, try another planner.search.seed, or relax the goal tolerances.")
         return "\n".join(lines)
 
-    def progress_diagnosis(self, near: list[Subgoal]) -> str:
+    def progress_diagnosis(self, near: list[Subgoal], outcomes: dict[int, Outcomes]) -> str:
         """Why the search made no progress from the subgoals ``near`` the goal: which constraint stopped the
         motions that turned the object toward the goal orientation, and why the others could not start."""
         starts: Counter = Counter()
         motions: list[tuple[str, str, float]] = []
         for n in near:
-            o = self.outcomes.get(n.index)
+            o = outcomes.get(n.index)
             if o is not None:
                 starts.update({k: v for k, v in o.starts.items() if not k.startswith("no_travel_")})
                 motions.extend(o.motions)

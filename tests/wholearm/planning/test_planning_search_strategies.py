@@ -1,0 +1,106 @@
+"""Phase 1's search strategies (docs/planner.md "Search strategies"): the eager caging release where gravity
+turns the object toward the goal, the selection of a uniform expansion by cells of the object pose, and the
+re-use of a motion followed before (which must leave the network exactly as without it)."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+from ilcframe.errors import ConfigError
+from ilcframe.wholearm.planning.config import GoalConfig, SearchConfig
+from ilcframe.wholearm.planning.features import Feature
+from ilcframe.wholearm.planning.planner import mechanics_for, search
+from ilcframe.wholearm.planning.subgoals import GoalTest, Subgoal, SubgoalSearch
+from ilcframe.wholearm.planning.task import goal_pose, setup_task
+
+
+def _with_search(cfg, **changes):
+    return dataclasses.replace(cfg, search=dataclasses.replace(cfg.search, **changes))
+
+
+def _signature(net):
+    return [(s.parent, s.event, np.round(s.q, 12).tolist()) for s in net.subgoals]
+
+
+def test_config_refuses_bad_strategy_settings():
+    with pytest.raises(ConfigError, match="selection"):
+        SearchConfig(selection="voronoi")
+    with pytest.raises(ConfigError, match="cell_mm"):
+        SearchConfig(cell_deg=0.0)
+
+
+def _roll_search(make_task, make_planner) -> tuple[SubgoalSearch, object]:
+    setup = setup_task(make_task("regular_hexagon_roll"))
+    cfg = make_planner(0)
+    g = setup.task.goal
+    goal = GoalTest(setup.goal_pose, g.tol_position_m, np.deg2rad(g.tol_orientation_deg))
+    return SubgoalSearch(mechanics_for(setup, cfg), cfg.search, goal), setup
+
+
+@pytest.mark.parametrize("tilt_deg, toward", [(20.0, False), (29.0, False), (31.0, True), (45.0, True)])
+def test_eager_caging_only_where_gravity_turns_the_object_toward_the_goal(make_task, make_planner, tilt_deg, toward):
+    """The regular hexagon tilted CCW about its floor vertex v4: its centre of mass (the centre, side 50 mm)
+    passes over v4 at 30 deg (the interior angle is 120 deg), so gravity turns it on toward the roll's goal
+    (60 deg CCW) past 30 deg and back onto its edge below."""
+    s, setup = _roll_search(make_task, make_planner)
+    pose = goal_pose(setup.obj, GoalConfig(rest_edge=4, x_m=setup.task.initial.x_m, tilt_deg=tilt_deg))
+    q = np.r_[setup.q_init[:2], pose]
+    node = Subgoal(0, q, None, "test", 0, (Feature("floor", None, "object", 4, 2),), (), None, s.goal(q))
+    # gravity's moment about v4, by hand: M = m (r_x g_y - r_y g_x), r from v4 to the centre of mass
+    c, si = np.cos(pose[2]), np.sin(pose[2])
+    R = np.array([[c, -si], [si, c]])
+    r = R @ (setup.obj.com - setup.obj.vertices[4])
+    g = setup.rig.gravity
+    assert s.gravity_turn(node) == pytest.approx(setup.obj.mass * (r[0] * g[1] - r[1] * g[0]), rel=1e-9)
+    assert g[0] == 0 and g[1] < 0  # so the moment turns the object CCW exactly when the centre is left of v4
+    assert bool(s.gravity_turn(node) > 0) == bool(r[0] < 0)
+    assert s.caging_toward_goal(node) is toward
+    # touching the environment at two vertices the object cannot fall: no caging
+    two = dataclasses.replace(node, touching=(*node.touching, Feature("floor", None, "object", 5, 2)))
+    assert s.gravity_turn(two) == 0.0 and not s.caging_toward_goal(two)
+
+
+def test_cell_selection_files_subgoals_by_object_pose_and_plans_reproducibly(setups, make_planner):
+    setup = setups["asym_hexagon"]
+    cfg = _with_search(make_planner(3), selection="cell", cell_mm=5.0, cell_deg=5.0)
+    a, b = search(setup, cfg), search(setup, cfg)
+    assert _signature(a) == _signature(b) and a.goal_index is not None
+    search_ = SubgoalSearch(mechanics_for(setup, cfg), cfg.search, GoalTest(setup.goal_pose, 0.005, 0.03))
+    cells, keys = {}, []
+    q = np.r_[setup.q_init[:2], 0.0124, 0.0301, np.deg2rad(-7.0)]
+    for i, dq in enumerate(([0, 0, 0, 0, 0], [0, 0, 0.002, 0.001, np.deg2rad(1.0)], [0, 0, 0.004, 0, 0])):
+        search_._file(Subgoal(i, q + np.asarray(dq), None, "test", 0, (), (), None, 1.0), cells, keys)
+    # x 12.4 / 14.4 mm -> cell 2, 16.4 mm -> cell 3; y 30.1 / 31.1 mm -> cell 6; -7 / -6 deg -> cell -2
+    assert keys == [(2, 6, -2), (3, 6, -2)]
+    assert [n.index for n in cells[(2, 6, -2)]] == [0, 1] and [n.index for n in cells[(3, 6, -2)]] == [2]
+
+
+def test_a_motion_followed_before_is_reused_and_the_network_is_unchanged(setups, make_planner, monkeypatch):
+    """The re-use of ``SubgoalSearch._follow`` against following every motion afresh: the same network to the
+    last bit (seed 0 of the asymmetric tilt re-draws 24 of its 77 motions, the fast planner)."""
+    setup = setups["asym_hexagon"]
+    cfg = make_planner(0)
+    reused = []
+    original = SubgoalSearch._follow
+
+    def counting(self, node, kept, sign, travel):
+        before = self._followed.get((node.index, kept, sign))
+        motion = original(self, node, kept, sign, travel)
+        reused.append(before is not None and self._followed[(node.index, kept, sign)] is before)
+        return motion
+
+    monkeypatch.setattr(SubgoalSearch, "_follow", counting)
+    a = search(setup, cfg)
+    monkeypatch.setattr(
+        SubgoalSearch,
+        "_follow",
+        lambda self, node, kept, sign, travel: self.follower.follow(kept, node.q, sign, travel, self.goal),
+    )
+    b = search(setup, cfg)
+    assert sum(reused) >= 1, "the seed no longer re-draws a motion: pick another"
+    assert [(s.parent, s.event, s.q.tobytes()) for s in a.subgoals] == [
+        (s.parent, s.event, s.q.tobytes()) for s in b.subgoals
+    ]
