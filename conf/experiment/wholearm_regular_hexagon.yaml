@@ -16,7 +16,7 @@ defaults:
   - /camera: default
   - /markers: default
   - /task: regular_hexagon       # the planner's task (conf/task) and settings (conf/planner)
-  - /planner: default
+  - /planner: uniform           # the search these results were measured with (conf/planner/uniform.yaml)
   - /schema/wholearm@learner: learner
   - /schema/wholearm@controller: controller
   - /schema/wholearm@mismatch: mismatch
@@ -31,7 +31,7 @@ experiment_name: wholearm_regular_hexagon
 campaign:
   n_trials: 17                  # the paper: trajectories followed at about trial 15
 
-planner:                        # conf/planner/default.yaml, with this campaign's trial torques:
+planner:                        # conf/planner/uniform.yaml, with this campaign's trial torques:
   reference:                    # tau_j = releasing end + fraction_j * min(width, width_cap) into the range
     trial1_fraction: 0.25       # trial 1: a quarter into the range (on the real, heavier object: too weak)
     trial2_fraction: 0.75       # trial 2: 0.3 N m harder than trial 1, past the real rig's tilt threshold (0.5, i.e.

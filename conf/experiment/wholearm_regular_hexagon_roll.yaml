@@ -14,7 +14,7 @@ defaults:
   - /camera: default
   - /markers: default
   - /task: regular_hexagon_roll  # the planner's task (conf/task) and settings (conf/planner)
-  - /planner: default
+  - /planner: uniform           # the search these results were measured with (conf/planner/uniform.yaml)
   - /schema/wholearm@learner: learner
   - /schema/wholearm@controller: controller
   - /schema/wholearm@mismatch: mismatch
@@ -29,7 +29,7 @@ experiment_name: wholearm_regular_hexagon_roll
 campaign:
   n_trials: 17                  # both errors level off by trial ~16 (25 trials: no further gain, measured)
 
-planner:                        # conf/planner/default.yaml, with this campaign's seed and trial torques:
+planner:                        # conf/planner/uniform.yaml, with this campaign's seed and trial torques:
   search:
     seed: 4                     # the default seed 0 finds no roll plan (docs/planner_roll.md)
     max_time_s: 120.0           # the subgoal count, not the clock, ends the search (as test_planning_roll.py)
