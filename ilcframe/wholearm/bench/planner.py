@@ -1,6 +1,6 @@
 """``python -m ilcframe.bench planner``: the contact-state planner over 20 seeds per task (issue 4 benchmark).
 
-For each task (``conf/task/*.yaml``, default both hexagons) and seed 0..n-1 with the default planner config
+For each task (``conf/task/*.yaml``, default both hexagons, tilted and rolled) and seed 0..n-1 with the default planner config
 (``conf/planner/default.yaml``, budget 30 s / 400 subgoals / 3000 expansions): whether a plan was found (phase
 1 and phase 2), the planning time, the subgoals generated and on the path, the control-mode switches and the
 manipulation modes used; then each plan is run open loop in the Pymunk rig configured like the planner's model
@@ -202,7 +202,9 @@ def bench_random(seed: int, n_tilt: int, n_roll: int, planner: str) -> None:
 def main(argv: list[str]) -> None:
     ap = argparse.ArgumentParser(prog="python -m ilcframe.bench planner", description=__doc__.splitlines()[0])
     ap.add_argument(
-        "--tasks", default="asym_hexagon,regular_hexagon,asym_hexagon_roll", help="comma-separated conf/task names"
+        "--tasks",
+        default="asym_hexagon,regular_hexagon,regular_hexagon_roll,asym_hexagon_roll",
+        help="comma-separated conf/task names",
     )
     ap.add_argument("--suite", choices=("tasks", "random"), default="tasks", help="the named tasks or random ones")
     ap.add_argument("--random-seed", type=int, default=0, help="--suite random: the objects' generator seed")
