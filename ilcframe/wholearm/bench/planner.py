@@ -1,9 +1,9 @@
 """``python -m ilcframe.bench planner``: the contact-state planner over 20 seeds per task (issue 4 benchmark).
 
-For each task (``conf/task/*.yaml``, default both hexagons, tilted and rolled) and seed 0..n-1 with the default planner config
-(``conf/planner/default.yaml``, budget 30 s / 400 subgoals / 3000 expansions): whether a plan was found (phase
-1 and phase 2), the planning time, the subgoals generated and on the path, the control-mode switches and the
-manipulation modes used; then each plan is run open loop in the Pymunk rig configured like the planner's model
+For each task (``conf/task/*.yaml``, default both hexagons, tilted and rolled) and seed 0..n-1 with the default
+planner config (``conf/planner/default.yaml``, budget 30 s / 400 subgoals / 3000 expansions): whether a plan was
+found (phase 1 and phase 2), the planning time, the subgoals generated and on the path, the control-mode switches
+and the manipulation modes used; then each plan is run open loop in the Pymunk rig configured like the planner's model
 and in one with the object twice as heavy (``--mismatch-mass``), and the final object errors against the goal
 pose are summarised. One JSON line per task with the success rate, the time statistics and the open-loop
 figures, and (``--per-seed``) one per run. Targets: every plan in under 30 s, success rate >= 90 %. Wall times
