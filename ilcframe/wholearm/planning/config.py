@@ -93,6 +93,9 @@ class SearchConfig:
     travel_max_deg: float = 40.0
     #: probability of expanding the subgoal nearest the goal instead of a uniformly drawn one
     goal_bias: float = 0.2
+    #: the goal-biased pool ranks a subgoal by its goal distance + this x the control-mode swaps it still lacks
+    #: (``goal.min_mode_switches``): with 0, subgoals at the goal pose with too few swaps fill the pool
+    swap_weight: float = 0.0
     #: how a uniform expansion picks its subgoal: "subgoal" (every subgoal alike) or "cell" (a cell of the object
     #: pose grid alike, then a subgoal in it: dense clusters no longer take most of the expansions)
     selection: str = "cell"
@@ -141,6 +144,7 @@ class SearchConfig:
             "needs 0 < min <= travel_max_deg",
         )
         check(0 <= self.goal_bias < 1, "goal_bias", "must be in [0, 1)")
+        check(self.swap_weight >= 0, "swap_weight", f"must be >= 0, got {self.swap_weight}")
         check(self.selection in SELECTIONS, "selection", repr(self.selection), ", ".join(SELECTIONS))
         check(self.cell_mm > 0 and self.cell_deg > 0, "cell_mm", "cell_mm and cell_deg must be > 0")
         check(

@@ -404,7 +404,7 @@ class SubgoalSearch:
             if caging:
                 node = cage_queue.pop()
             elif biased:
-                near = sorted(nodes, key=lambda n: n.goal_distance)[:GOAL_BIAS_POOL]
+                near = sorted(nodes, key=self.pool_rank)[:GOAL_BIAS_POOL]
                 w = 1.0 / (1.0 + np.array([n.depth for n in near], dtype=float)) ** 2  # shallow first: short paths
                 node = near[int(rng.choice(len(near), p=w / w.sum()))]
             elif cfg.selection == "cell":
@@ -443,6 +443,10 @@ class SubgoalSearch:
             net.elapsed_s,
         )
         return net
+
+    def pool_rank(self, node: Subgoal) -> float:
+        """The goal-biased pool's key: goal distance + ``swap_weight`` x the swaps still missing."""
+        return node.goal_distance + self.cfg.swap_weight * max(0, self.min_switches - node.swaps)
 
     def _file(self, sub: Subgoal, cells: dict, keys: list) -> None:
         """Put ``sub`` into its cell of the object pose grid (``cell_mm``, ``cell_deg``)."""

@@ -104,3 +104,13 @@ def test_a_motion_followed_before_is_reused_and_the_network_is_unchanged(setups,
     assert [(s.parent, s.event, s.q.tobytes()) for s in a.subgoals] == [
         (s.parent, s.event, s.q.tobytes()) for s in b.subgoals
     ]
+
+
+def test_the_goal_pool_counts_missing_swaps_only_with_a_swap_weight(make_task, make_planner):
+    s, _ = _roll_search(make_task, make_planner)
+    s.min_switches = 3
+    one_swap = Subgoal(1, np.zeros(5), None, "test", 0, (), (), None, 0.5, swaps=1)
+    assert s.pool_rank(one_swap) == 0.5  # the default weight 0: the goal distance alone
+    s.cfg = dataclasses.replace(s.cfg, swap_weight=2.0)
+    assert s.pool_rank(one_swap) == pytest.approx(0.5 + 2.0 * 2)
+    assert s.pool_rank(dataclasses.replace(one_swap, swaps=4)) == 0.5  # no more than required is rewarded
