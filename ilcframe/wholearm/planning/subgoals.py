@@ -487,8 +487,8 @@ class SubgoalSearch:
         """``Follower.follow`` from ``node``; a motion followed from there before with the same kept contacts,
         direction and no shorter travel is handed back as a copy instead of followed again. That is exact:
         a motion is a function of its inputs, and one that ended at an event before its travel ran out (with a
-        full step to spare) takes the same steps to the same event under any longer travel. Half the
-        expansions of a roll search re-draw such a motion (its end is then a duplicate subgoal)."""
+        full step to spare) takes the same steps to the same event under any longer travel. In the regular roll's
+        seed-4 search 132 of 480 motions were such repeats (their ends are duplicate subgoals)."""
         key = (node.index, kept, sign)
         seen = self._followed.get(key)
         if seen is not None:
