@@ -61,7 +61,7 @@ def typed_section(cfg: DictConfig | Mapping[str, Any] | None, schema: type[T], k
         check_finite(given, key, opt_out)
         return OmegaConf.to_object(merged)  # type: ignore[return-value]
     except ConfigError as e:
-        sub = e.key if e.key == key or e.key.startswith(key + ".") else f"{key}.{e.key}"
+        sub = e.key if e.key == key or e.key.startswith(key + ".") else f"{key}.{_field_path(schema, e.key, cfg)}"
         raise ConfigError(sub, str(e).split(": ", 1)[1]) from None
     except OmegaConfBaseException as e:
         full = getattr(e, "full_key", None) or ""
@@ -150,6 +150,26 @@ def _dataclasses_in(hint: Any) -> list[type]:
     if isinstance(hint, type) and dataclasses.is_dataclass(hint):
         return [hint]
     return [t for a in typing.get_args(hint) for t in _dataclasses_in(a)]
+
+
+def _field_path(schema: type, name: str, given: Any) -> str:
+    """The dotted path of field ``name`` inside ``schema``: a ``__post_init__`` check names its own field only, and
+    one of a nested dataclass (``planner.search``) would lose its section. Where several nested dataclasses have the
+    field, the one the config ``given`` sets wins."""
+    if not dataclasses.is_dataclass(schema) or name in {f.name for f in dataclasses.fields(schema)}:
+        return name
+    found = []
+    hints = _hints(schema)
+    for f in dataclasses.fields(schema):
+        sub = hints.get(f.name)
+        if isinstance(sub, type) and dataclasses.is_dataclass(sub):
+            inner = given.get(f.name) if isinstance(given, (Mapping, DictConfig)) else None
+            path = _field_path(sub, name, inner)
+            if path.split(".")[-1] == name and (path != name or name in {g.name for g in dataclasses.fields(sub)}):
+                found.append((isinstance(inner, (Mapping, DictConfig)) and name in inner, f"{f.name}.{path}"))
+    if not found:
+        return name
+    return max(found, key=lambda t: t[0])[1]  # stable: the first of the set ones, else the first
 
 
 def _keys_of(schema: type) -> str:

@@ -137,3 +137,34 @@ def test_a_typo_gets_the_nearest_name(override, key, hint) -> None:
     with pytest.raises(ConfigError) as far:  # nothing close: no guess
         compose_config("config", ["campaign.zzz=1"])
     assert "did you mean" not in str(far.value)
+
+
+@dataclass(frozen=True)
+class Checked:
+    gain: float = 1.0
+
+    def __post_init__(self) -> None:
+        check(self.gain > 0, "gain", f"must be > 0, got {self.gain}")
+
+
+@dataclass(frozen=True)
+class TwoChecked:
+    first: Checked = field(default_factory=Checked)
+    second: Checked = field(default_factory=Checked)
+
+
+def test_a_nested_sections_own_check_keeps_its_section_in_the_key() -> None:
+    # the nested dataclass's __post_init__ names only "gain"; the error names where it sits, and which of the two
+    # nested sections with such a field the config set
+    with pytest.raises(ConfigError) as e:
+        typed_section({"second": {"gain": -1.0}}, TwoChecked, "outer")
+    assert e.value.key == "outer.second.gain"
+    with pytest.raises(ConfigError) as e:
+        typed_section({"first": {"gain": -2.0}}, TwoChecked, "outer")
+    assert e.value.key == "outer.first.gain"
+
+
+def test_the_planners_search_keys_are_named_in_full(tmp_path) -> None:
+    r = run_cli(["planner.search.selection=voronoi"], cwd=tmp_path)
+    assert r.returncode == 2
+    assert "config key 'planner.search.selection'" in r.stderr + r.stdout
