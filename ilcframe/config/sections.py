@@ -155,21 +155,23 @@ def _dataclasses_in(hint: Any) -> list[type]:
 def _field_path(schema: type, name: str, given: Any) -> str:
     """The dotted path of field ``name`` inside ``schema``: a ``__post_init__`` check names its own field only, and
     one of a nested dataclass (``planner.search``) would lose its section. Where several nested dataclasses have the
-    field, the one the config ``given`` sets wins."""
-    if not dataclasses.is_dataclass(schema) or name in {f.name for f in dataclasses.fields(schema)}:
+    field, the one the config ``given`` sets wins; a name found nowhere is returned as it is."""
+    return (_find_field(schema, name, given) if dataclasses.is_dataclass(schema) else None) or name
+
+
+def _find_field(schema: type, name: str, given: Any) -> str | None:
+    if name in {f.name for f in dataclasses.fields(schema)}:
         return name
-    found = []
+    found = []  # (the config sets it, path)
     hints = _hints(schema)
     for f in dataclasses.fields(schema):
         sub = hints.get(f.name)
         if isinstance(sub, type) and dataclasses.is_dataclass(sub):
             inner = given.get(f.name) if isinstance(given, (Mapping, DictConfig)) else None
-            path = _field_path(sub, name, inner)
-            if path.split(".")[-1] == name and (path != name or name in {g.name for g in dataclasses.fields(sub)}):
+            path = _find_field(sub, name, inner)
+            if path is not None:
                 found.append((isinstance(inner, (Mapping, DictConfig)) and name in inner, f"{f.name}.{path}"))
-    if not found:
-        return name
-    return max(found, key=lambda t: t[0])[1]  # stable: the first of the set ones, else the first
+    return max(found, key=lambda t: t[0])[1] if found else None  # max keeps the first of equals
 
 
 def _keys_of(schema: type) -> str:

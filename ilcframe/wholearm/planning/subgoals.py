@@ -125,8 +125,6 @@ class Network:
     elapsed_s: float
     events: Counter = field(default_factory=Counter)
     start_failures: Counter = field(default_factory=Counter)
-    #: per expanded subgoal: what its expansions did (the diagnosis of a failed search)
-    outcomes: dict[int, Outcomes] = field(default_factory=dict)
 
     def path(self) -> list[Subgoal]:
         """Subgoals from G_init to the goal (raises if there is none)."""
@@ -433,7 +431,7 @@ class SubgoalSearch:
                 cage_queue.append(sub)
             if sub.goal_distance <= 1.0 + 1e-9 and sub.swaps >= self.min_switches:
                 goal_index = sub.index
-        net = Network(nodes, goal_index, expansions, self.clock() - t0, events, failures, outcomes=self.outcomes)
+        net = Network(nodes, goal_index, expansions, self.clock() - t0, events, failures)
         if goal_index is None:
             raise InfeasiblePlanError(self.failure_message(net))
         log.info(
@@ -559,7 +557,7 @@ class SubgoalSearch:
             f"{[f.label() for f in best.touching]}.",
             f"blocking constraints along the motions: {blocking or 'none'}; motions out of the 5 subgoals "
             f"nearest the goal ended by {dict(children) or 'nothing (no startable motion)'}.",
-            self.progress_diagnosis(near, net.outcomes),
+            self.progress_diagnosis(near),
         ]
         if reached_but_few_swaps:
             lines.append(
@@ -570,13 +568,13 @@ class SubgoalSearch:
         lines.append("raise planner.search budgets, try another planner.search.seed, or relax the goal tolerances.")
         return "\n".join(lines)
 
-    def progress_diagnosis(self, near: list[Subgoal], outcomes: dict[int, Outcomes]) -> str:
+    def progress_diagnosis(self, near: list[Subgoal]) -> str:
         """Why the search made no progress from the subgoals ``near`` the goal: which constraint stopped the
         motions that turned the object toward the goal orientation, and why the others could not start."""
         starts: Counter = Counter()
         motions: list[tuple[str, str, float]] = []
         for n in near:
-            o = outcomes.get(n.index)
+            o = self.outcomes.get(n.index)
             if o is not None:
                 starts.update({k: v for k, v in o.starts.items() if not k.startswith("no_travel_")})
                 motions.extend(o.motions)

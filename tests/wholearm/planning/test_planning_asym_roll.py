@@ -50,6 +50,8 @@ def _edge_heights(obj, pose: np.ndarray, edge: int) -> np.ndarray:
 def test_the_plan_is_consistent_and_rolls_onto_edge_three(bundle, setup):
     check_plan(bundle, setup, Mechanics(setup.rig, setup.obj))
     phi = np.unwrap(bundle.plan.object_pose[:, 2])
+    # 63.8 deg: edge 4 to edge 3 from the object's vertices (conf/task/asym_hexagon_roll.yaml); 2 deg: the goal
+    # tolerance the planner's end obeys
     assert np.rad2deg(phi[-1] - phi[0]) == pytest.approx(63.8, abs=2.0)
     np.testing.assert_allclose(_edge_heights(setup.obj, bundle.plan.object_pose[0], 4), 0.0, atol=1e-9)
     np.testing.assert_allclose(_edge_heights(setup.obj, bundle.plan.object_pose[-1], 3), 0.0, atol=1e-9)
