@@ -2,13 +2,11 @@
 # Whole-arm ILC on the paper's whole manipulation (issue 16; docs/wholearm_roll.md): the asymmetric hexagon (SPEC §1,
 # 353 g) rolled 63.8 deg about vertex 4 from edge 4 onto edge 3, on the rig with the stop 20 mm left
 # (conf/rig/two_finger_stop_left.yaml, conf/task/asym_hexagon_roll.yaml), with three control-mode swaps and
-# quasi-static, dynamic and caging stretches like the paper's seed-001 plan. The default search (cells, eager
-# caging) reaches this goal pose for most seeds but with fewer than three swaps; ranking the goal pool by the swaps
-# still missing (swap_weight) gives a three-swap plan for seed 3 (docs/wholearm_roll.md "Item 1"). The push
-# constant is learned apart from its lead (learner.push_constant: split). Mismatch, servo and learner as
-# wholearm_regular_hexagon_roll. NOT YET LEARNED: measured (campaign seed 0) no trial reaches the goal (each ends
-# 11-12 mm and 38-39 deg off; RMS position 8.43 mm at trial 1, 6.31 mm at trial 17, against the issue's 25 %); the
-# cause is open (docs/wholearm_roll.md "Item 2").
+# quasi-static, dynamic and caging stretches like the paper's seed-001 plan. The default planner (seed 0; ties of the
+# rank rule drawn by the search, tie_break: auto) plans it in 34 subgoals. The push's constant is learned apart from
+# any lead (learner.push_constant: split). Mismatch, servo and learner as wholearm_regular_hexagon_roll.
+# Measured (campaign seed 0, 17 trials): RMS object position 1.92 mm at trial 1, 0.46 mm at trial 17 (24 %); every
+# trial ends at the goal; the push constant rises from the plan's 0.95 to 1.43 N m (docs/wholearm_roll.md "Item 2").
 defaults:
   - /rig: two_finger_stop_left
   - /object: asym_hexagon
@@ -30,16 +28,15 @@ experiment_name: wholearm_asym_hexagon_roll
 campaign:
   n_trials: 17                  # both errors level off by trial ~16 (25 trials: no further gain, measured)
 
-planner:                        # conf/planner/default.yaml, with this campaign's seed, goal pool and trial torques:
+planner:                        # conf/planner/default.yaml, with this campaign's clock, trial torques and lead:
   search:
-    seed: 3                     # the seed that plans the three swaps with swap_weight 5 (1 of 8 seeds: docs)
-    swap_weight: 5.0            # the goal pool ranks a subgoal by its distance + 5 x the swaps it still lacks
-    max_time_s: 120.0           # the subgoal count, not the clock, ends the search
+    max_time_s: 120.0           # the subgoal count, not the clock, ends the search (34 subgoals, 6 s, measured)
   reference:                    # tau_j = releasing end + fraction_j * min(width, width_cap) into the range
-    trial1_fraction: 0.25       # trial 1: a quarter into the range: the real, heavier object does not roll
-    trial2_fraction: 0.5        # trial 2: 0.15 N m harder before the push: rolls (measured; 0.75 rolls too but
-                                # starts 23 % worse, 1.39 vs 1.13 mm; the planner's 0.5 / 0.3 rolls only from
-                                # trial 4 and drifts back up to 1.1 mm by trial 20)
+    trial1_fraction: 0.25       # measured, trial 17 / trial 1: 0.46 / 1.92 mm (24 %); the planner's 0.5 / 0.3:
+    trial2_fraction: 0.5        # 0.49 / 2.06 mm (24 %) but 0.57 mm (28 %) at trial 15
+    lead_beyond_range: false    # no push constant held where it would push the object off early: with the default
+                                # lead (0.5 s beyond the range) the heavier object rolls 0.5 s before the plan and
+                                # the RMS error stays at 9-7 mm over 17 trials (measured)
 
 controller:                     # eq. 6 feedback of the velocity-controlled finger on the trial rig
   kP_Nm_per_rad: 50.0           # as wholearm_regular_hexagon (not retuned): RMS joint error 0.43 deg in trial 1,
@@ -51,7 +48,9 @@ learner:
   cost_horizon_s: 0.3           # J(t) averaged over [t, t + 0.3 s): within the 0.79 s caging stretch (1 s, as the
                                 # regular campaign, reaches past it: caging error 1.3 deg vs 0.8 at trial 25; 0:
                                 # 1.6 deg); the totals are the same within 2 % (measured)
-  max_step_Nm: 0.03             # a trust region on the torque step per trial (null: none, as in the paper)
+  max_step_Nm: 0.03             # a trust region on the torque step per trial (null: none, as in the paper), measured:
+                                # 0.05 reaches 0.34 mm at trial 17 but swings (0.47-0.79 mm over trials 11-16);
+                                # null overshoots into pushes too weak to roll (6.5 mm, goal missed from trial 9)
   learn_caging: true            # the caging release's torque is learned too
   push_constant: split          # the push's constant learned apart from its quasi-static lead (docs/wholearm_roll.md)
 mismatch:                       # the real rig against the planner's model

@@ -14,9 +14,11 @@ from ilcframe.experiment import check
 from ilcframe.wholearm.mechanics.modes import TIE_BREAKS
 
 FINGER_INDEX = {"left": 0, "right": 1}
-#: tie-break strategies of eqs. 4-5 the planner accepts: the mechanics module's, plus "search" (on a tie the
-#: planner draws either finger, so the network explores both assignments)
-PLANNER_TIE_BREAKS = (*TIE_BREAKS, "search")
+#: the planner's own tie-breaks: "search" (on a tie the planner draws either finger) and "auto" ("search" for a
+#: task asking for two or more control-mode swaps, "keep" otherwise; :mod:`ilcframe.wholearm.planning.subgoals`)
+PLANNER_ONLY_TIE_BREAKS = ("search", "auto")
+#: tie-break strategies of eqs. 4-5 the planner accepts: the mechanics module's and the planner's own
+PLANNER_TIE_BREAKS = (*TIE_BREAKS, *PLANNER_ONLY_TIE_BREAKS)
 #: how phase 1 picks the subgoal of a uniform expansion
 SELECTIONS = ("subgoal", "cell")
 
@@ -105,8 +107,9 @@ class SearchConfig:
     #: every new subgoal where gravity alone would turn the object toward the goal orientation (one
     #: environment vertex) gets one simulated caging release at once
     eager_caging: bool = True
-    #: eqs. 4-5 tie-break ("search": either finger, drawn at random)
-    tie_break: str = "keep"
+    #: eqs. 4-5 tie-break: "keep" the velocity finger, "search" (either finger, drawn at random), "auto" (search
+    #: where ``goal.min_mode_switches`` >= 2, keep otherwise), or another of the mechanics module's strategies
+    tie_break: str = "auto"
     #: a new contact is an overlap deeper than this (m); the motion stops just before it
     penetration_tol_m: float = 1e-5
     #: a configuration within this (max-norm of q) of a subgoal with the same contact state is a duplicate
@@ -188,6 +191,9 @@ class ReferenceConfig:
     #: before a dynamic transition the torque is held at the push's constant for up to this long (the paper:
     #: 0.88 s)
     dynamic_lead_s: float = 0.5
+    #: let the lead go on where the push's constant lies beyond the range's pushing end (labelled dynamic there):
+    #: the object is then not held where the plan has it wait, and pushes off before the plan's push does
+    lead_beyond_range: bool = True
     #: label quasi-static samples caging where gravity turns the object about its single environment vertex in
     #: the planned direction and the environment and the velocity finger hold it without the torque finger
     prefer_caging: bool = True

@@ -129,6 +129,8 @@ def _lead_window(
         release, push = (lo, hi) if sg > 0 else (hi, lo)
         if sg * (c - release) < 0:  # below the releasing end: the constant would let go
             break
+        if sg * (c - push) > 0 and not cfg.lead_beyond_range:  # beyond the pushing end: it would push early
+            break
         tau1[i] = c
         tau2[i] = c + sg * cfg.trial2_offset_Nm
         mode[i] = DYNAMIC if sg * (c - push) > 0 else QUASI_STATIC

@@ -23,16 +23,16 @@ import numpy as np
 
 from ilcframe.errors import ConfigError
 from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
-from ilcframe.wholearm.planning.config import FINGER_INDEX, PlannerConfig, TaskConfig
+from ilcframe.wholearm.planning.config import FINGER_INDEX, PLANNER_ONLY_TIE_BREAKS, PlannerConfig, TaskConfig
 from ilcframe.wholearm.planning.dynamic import SimMotion
 from ilcframe.wholearm.planning.manipulation_modes import assign_modes
 from ilcframe.wholearm.planning.mechanics import Mechanics
 from ilcframe.wholearm.planning.motion import Follower
 from ilcframe.wholearm.planning.plan_file import Plan, PlanBundle, config_dict, config_hash, feature_row
-from ilcframe.wholearm.planning.references import ReferenceBuilder, Samples, schedule
+from ilcframe.wholearm.planning.references import ReferenceBuilder, Samples, schedule, schedule_problem
 from ilcframe.wholearm.planning.sequence import Sequence, build_sequence
 from ilcframe.wholearm.planning.shortcut import shortcut
-from ilcframe.wholearm.planning.subgoals import GoalTest, Network, SubgoalSearch, motion_settings
+from ilcframe.wholearm.planning.subgoals import GoalTest, Network, Subgoal, SubgoalSearch, motion_settings
 from ilcframe.wholearm.planning.task import TaskSetup, setup_task
 
 log = logging.getLogger(__name__)
@@ -41,8 +41,8 @@ PIECE_KINDS = ("hold", "quasi-static", "dynamic", "caging")
 
 
 def mechanics_for(setup: TaskSetup, cfg: PlannerConfig) -> Mechanics:
-    """The planner's model; the "search" tie-break uses "keep" inside the mechanics module."""
-    tie = cfg.search.tie_break if cfg.search.tie_break != "search" else "keep"
+    """The planner's model; the planner's own tie-breaks ("search", "auto") use "keep" inside it."""
+    tie = "keep" if cfg.search.tie_break in PLANNER_ONLY_TIE_BREAKS else cfg.search.tie_break
     return Mechanics(setup.rig, setup.obj, tie_break=tie)
 
 
@@ -57,6 +57,12 @@ def search(setup: TaskSetup, cfg: PlannerConfig, mech: Mechanics | None = None) 
             "G_init already lies within the goal tolerance: there is nothing to plan",
             "a goal pose outside tol_position_m / tol_orientation_deg of the start",
         )
+    follower = Follower(mech, motion_settings(cfg.search))
+
+    def fits(path: list[Subgoal]) -> str | None:  # a goal subgoal whose plan cannot fit the task is no goal
+        seq = build_sequence(shortcut(path, follower), setup.V0, cfg.reference.object_rotation_weight)
+        return schedule_problem(seq, setup.task.duration_s, setup.task.dt_s, cfg.reference)
+
     s = SubgoalSearch(
         mech,
         cfg.search,
@@ -64,6 +70,7 @@ def search(setup: TaskSetup, cfg: PlannerConfig, mech: Mechanics | None = None) 
         g.min_mode_switches,
         dt=setup.task.dt_s,
         hold_s=cfg.reference.hold_after_switch_s,
+        accept=fits,
     )
     return s.run(setup.q_init, setup.V0)
 

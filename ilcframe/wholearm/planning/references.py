@@ -82,12 +82,9 @@ def _largest_remainder(total: int, weights: np.ndarray, minimum: int) -> np.ndar
     return base + minimum
 
 
-def schedule(seq: Sequence, duration: float, dt: float, cfg: ReferenceConfig) -> list[Piece]:
-    """Lay the runs out on the grid; raises InfeasiblePlanError if the path does not fit in ``duration``."""
-    n_total = round(duration / dt)
+def _layout(seq: Sequence, dt: float, cfg: ReferenceConfig) -> list[tuple[str, int, int | None]]:
+    """(kind, run, samples) per piece; quasi-static runs have None samples (stretched to fill the grid)."""
     n_hold = max(1, round(cfg.hold_after_switch_s / dt))
-    n_final = round(cfg.final_hold_s / dt)
-    n_min = max(1, round(cfg.min_segment_s / dt))
     spec: list[tuple[str, int, int | None]] = []
     for r, run in enumerate(seq.runs):
         sim = isinstance(seq.path[run.edges[0]].motion, SimMotion)
@@ -98,18 +95,35 @@ def schedule(seq: Sequence, duration: float, dt: float, cfg: ReferenceConfig) ->
             spec.append((run.kind, r, len(m.t) - 1))
         else:
             spec.append(("quasi-static", r, None))
-    spec.append(("hold", len(seq.runs) - 1, n_final))
+    spec.append(("hold", len(seq.runs) - 1, round(cfg.final_hold_s / dt)))
+    return spec
+
+
+def schedule_problem(seq: Sequence, duration: float, dt: float, cfg: ReferenceConfig) -> str | None:
+    """Why the path does not fit in ``duration`` (its holds, simulated parts and shortest quintics), or None."""
+    spec = _layout(seq, dt, cfg)
+    n_min = max(1, round(cfg.min_segment_s / dt))
     fixed = sum(n for _, _, n in spec if n is not None)
+    n_qs = sum(1 for _, _, n in spec if n is None)
+    if round(duration / dt) - fixed >= n_min * n_qs:
+        return None
+    return (
+        f"the contact-state sequence needs at least {(fixed + n_min * n_qs) * dt:.2f} s ({len(seq.runs)} runs, "
+        f"{sum(1 for k, _, _ in spec if k == 'hold')} holds, simulated parts "
+        f"{sum(n for k, _, n in spec if k in ('dynamic', 'caging')) * dt:.2f} s) but the task allows "
+        f"{duration:.2f} s; raise task.duration_s or shorten planner.reference holds/min_segment_s"
+    )
+
+
+def schedule(seq: Sequence, duration: float, dt: float, cfg: ReferenceConfig) -> list[Piece]:
+    """Lay the runs out on the grid; raises InfeasiblePlanError if the path does not fit in ``duration``."""
+    why = schedule_problem(seq, duration, dt, cfg)
+    if why:
+        raise InfeasiblePlanError(why)
+    spec = _layout(seq, dt, cfg)
+    n_min = max(1, round(cfg.min_segment_s / dt))
     qs = [i for i, (_, _, n) in enumerate(spec) if n is None]
-    free = n_total - fixed
-    if free < n_min * len(qs):
-        need = (fixed + n_min * len(qs)) * dt
-        raise InfeasiblePlanError(
-            f"the contact-state sequence needs at least {need:.2f} s ({len(seq.runs)} runs, "
-            f"{sum(1 for k, _, _ in spec if k == 'hold')} holds, simulated parts "
-            f"{sum(n for k, _, n in spec if k in ('dynamic', 'caging')) * dt:.2f} s) but the task allows "
-            f"{duration:.2f} s; raise task.duration_s or shorten planner.reference holds/min_segment_s"
-        )
+    free = round(duration / dt) - sum(n for _, _, n in spec if n is not None)
     if qs:
         counts = _largest_remainder(free, np.array([seq.runs[spec[i][1]].cost for i in qs]), n_min)
         for i, c in zip(qs, counts):

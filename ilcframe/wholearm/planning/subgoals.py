@@ -62,6 +62,10 @@ log = logging.getLogger(__name__)
 FINGER_NAMES = ("left", "right")
 #: a goal-biased expansion starts from one of this many subgoals nearest the goal
 GOAL_BIAS_POOL = 5
+#: ``tie_break: auto`` draws the finger on ties for tasks asking for this many swaps or more: measured, the
+#: asymmetric roll (3 swaps) plans for 16 of 20 seeds with drawn ties and 0 of 20 keeping V, while the regular
+#: roll (1 swap) plans for 19 of 20 keeping V and 9 of 20 with drawn ties (docs/planner.md "Ties")
+AUTO_SEARCH_SWAPS = 2
 #: a feature counts as closed at a subgoal within this gap (m): Newton's tolerance with room for rounding
 CLOSED_TOL_M = 1e-8
 
@@ -130,14 +134,20 @@ class Network:
         """Subgoals from G_init to the goal (raises if there is none)."""
         if self.goal_index is None:
             raise InfeasiblePlanError("the network has no goal subgoal")
-        out, i = [], self.goal_index
-        while i is not None:
-            out.append(self.subgoals[i])
-            i = self.subgoals[i].parent
-        return out[::-1]
+        return path_to(self.subgoals, self.goal_index)
 
     def n_states(self) -> int:
         return len({s.state for s in self.subgoals})
+
+
+def path_to(subgoals: list[Subgoal], index: int) -> list[Subgoal]:
+    """The tree's path from G_init to subgoal ``index``."""
+    out: list[Subgoal] = []
+    i: int | None = index
+    while i is not None:
+        out.append(subgoals[i])
+        i = subgoals[i].parent
+    return out[::-1]
 
 
 def motion_settings(cfg: SearchConfig) -> MotionSettings:
@@ -187,8 +197,10 @@ class SubgoalSearch:
         dt: float = 0.01,
         hold_s: float = 0.25,
         clock: Callable[[], float] = time.perf_counter,
+        accept: Callable[[list[Subgoal]], str | None] | None = None,
     ):
         self.m = mech
+        self.accept = accept
         self.cfg = cfg
         self.goal = goal
         self.min_switches = min_mode_switches
@@ -259,6 +271,15 @@ class SubgoalSearch:
                     out.append(tuple(S))
         return out
 
+    def free_tie(self, tie: bool, node: Subgoal) -> bool:
+        """Whether the search draws the velocity finger itself on a tie of eqs. 4-5 (the paper leaves a tie to
+        the control strategy): always with ``tie_break: search``; with ``auto`` where the task asks for
+        ``AUTO_SEARCH_SWAPS`` or more control-mode swaps (docs/planner.md "Ties")."""
+        if not tie:
+            return False
+        mode = self.cfg.tie_break
+        return mode == "search" or (mode == "auto" and self.min_switches >= AUTO_SEARCH_SWAPS)
+
     # ------------------------------------------------------------------------------------------ one expansion
     def draw_motion(self, node: Subgoal, rng: np.random.Generator, failures: Counter) -> tuple[Kept, int, float] | None:
         """A startable (kept, sign, travel) at ``node``, or None after ``tries_per_expansion`` attempts."""
@@ -270,7 +291,7 @@ class SubgoalSearch:
             S = sets[int(rng.integers(len(sets)))]
             asg = self.m.assignment(S, node.q, node.velocity_finger)
             V = asg.velocity_finger
-            if asg.tie and self.cfg.tie_break == "search":
+            if self.free_tie(asg.tie, node):
                 V = int(rng.integers(2))
             sign = 1 if rng.random() < 0.5 else -1
             travel = np.deg2rad(rng.uniform(self.cfg.travel_min_deg, self.cfg.travel_max_deg))
@@ -299,7 +320,7 @@ class SubgoalSearch:
         d0 = node.goal_distance
         for S in self.kept_sets(node):
             asg = self.m.assignment(S, node.q, node.velocity_finger)
-            fingers = (0, 1) if asg.tie and self.cfg.tie_break == "search" else (asg.velocity_finger,)
+            fingers = (0, 1) if self.free_tie(asg.tie, node) else (asg.velocity_finger,)
             for V in fingers:
                 tau = None
                 if len(S) == 3:
@@ -355,7 +376,7 @@ class SubgoalSearch:
             p_release = cfg.caging_probability if self.caging_possible(node) else 0.5
             kind = "release" if rng.random() < p_release else "push"
         asg = self.m.assignment(C, node.q, node.velocity_finger)
-        V = int(rng.integers(2)) if asg.tie and cfg.tie_break == "search" else asg.velocity_finger
+        V = int(rng.integers(2)) if self.free_tie(asg.tie, node) else asg.velocity_finger
         T = 1 - V
         if not any(f.finger == T for f in C):
             failures["sim_torque_finger_free"] += 1
@@ -389,6 +410,7 @@ class SubgoalSearch:
         self.outcomes: dict[int, Outcomes] = {}  # per expanded subgoal: how its motions ended or failed to start
         self._followed: dict[tuple, tuple[float, Motion]] = {}  # (subgoal, kept, sign) -> (travel, motion)
         goal_index = 0 if root.goal_distance <= 1 and self.min_switches == 0 else None
+        self.rejected: list[str] = []  # why goal subgoals were not accepted (``accept``)
         cage_queue: list[Subgoal] = []  # new subgoals owed an eager caging release
         cells: dict[tuple[int, int, int], list[Subgoal]] = {}  # selection "cell": object pose cell -> subgoals
         keys: list[tuple[int, int, int]] = []  # the cells in the order they were first reached
@@ -430,7 +452,11 @@ class SubgoalSearch:
             if cfg.eager_caging and self.caging_toward_goal(sub):
                 cage_queue.append(sub)
             if sub.goal_distance <= 1.0 + 1e-9 and sub.swaps >= self.min_switches:
-                goal_index = sub.index
+                why = self.accept(path_to(nodes, sub.index)) if self.accept else None
+                if why is None:
+                    goal_index = sub.index
+                else:
+                    self.rejected.append(why)
         net = Network(nodes, goal_index, expansions, self.clock() - t0, events, failures)
         if goal_index is None:
             raise InfeasiblePlanError(self.failure_message(net))
@@ -564,6 +590,11 @@ class SubgoalSearch:
                 f"{len(reached_but_few_swaps)} subgoal(s) reached the goal pose but with fewer than the "
                 f"required "
                 f"{self.min_switches} control-mode swap(s) (goal.min_mode_switches)."
+            )
+        if self.rejected:
+            lines.append(
+                f"{len(self.rejected)} subgoal(s) reached the goal with enough swaps but their plan was refused; "
+                f"the first: {self.rejected[0]}"
             )
         lines.append("raise planner.search budgets, try another planner.search.seed, or relax the goal tolerances.")
         return "\n".join(lines)

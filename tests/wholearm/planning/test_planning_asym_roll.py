@@ -2,12 +2,11 @@
 rolled 63.8 deg about vertex 4 from edge 4 onto edge 3 (conf/task/asym_hexagon_roll.yaml, the stop rig moved 20 mm
 left), with at least three control-mode swaps and quasi-static, dynamic and caging stretches.
 
-One plan, made once: the default planner with the goal pool ranked by the swaps still missing (``swap_weight: 5``),
-seed 3, ``max_time_s`` raised to 120 s so that the clock does not cut the search on a slow machine (measured here:
-103 subgoals, 18 s). It is the plan of ``experiment=wholearm_asym_hexagon_roll``. Checked against references that do
+One plan, made once: the default planner (its ties drawn by the search, ``tie_break: auto`` for a three-swap task),
+seed 0, ``max_time_s`` raised to 120 s so that the clock does not cut the search on a slow machine (measured here:
+34 subgoals, 6 s). It is the plan of ``experiment=wholearm_asym_hexagon_roll``. Checked against references that do
 not share the planner's code: the consistency checks of the tilt plans (``check_plan``), the resting edges from the
-object's own vertices, and the open-loop run in the Pymunk rig configured like the model (measured: 0.06 mm,
-0.08 deg from the goal, every subgoal passed).
+object's own vertices, and the open-loop run in the Pymunk rig configured like the model.
 """
 
 from __future__ import annotations
@@ -37,7 +36,7 @@ def bundle(make_task):
     from ilcframe.wholearm.planning.config import PlannerConfig
     from ilcframe.wholearm.planning.planner import plan_task
 
-    over = {"search": {"seed": 3, "swap_weight": 5.0, "max_time_s": 120.0}}
+    over = {"search": {"seed": 0, "max_time_s": 120.0}}
     raw = OmegaConf.merge(load_group("planner", "default"), over)
     return plan_task(make_task(TASK), typed_section(raw, PlannerConfig, "planner"))
 

@@ -100,6 +100,17 @@ def test_dynamic_push_holds_its_constant_before_and_during():
     np.testing.assert_allclose(t1[1:6], 0.55)
     assert list(mode[1:6]) == [QUASI_STATIC, QUASI_STATIC, DYNAMIC, DYNAMIC, DYNAMIC]
     assert t1[0] == pytest.approx(0.3)
+    # lead_beyond_range off: the lead stops at the first sample (going back from the push) whose range the
+    # constant lies beyond, so here (0.55 above tau_max = 0.4 just before the push) there is no lead at all
+    cfg = ReferenceConfig(dynamic_lead_s=0.05, trial2_offset_Nm=0.05, prefer_caging=False, lead_beyond_range=False)
+    mode, t1, t2 = assign_modes(None, seq, smp, cfg)
+    np.testing.assert_allclose(t1[:6], 0.5 * np.minimum(hi[:6], 0.6))  # the quasi-static line, fraction 0.5
+    assert np.all(mode[:6] == QUASI_STATIC) and np.all(mode[6:] == DYNAMIC)
+    # ... and where the constant stays inside the range the lead holds it for dynamic_lead_s, quasi-static
+    smp.tau_range[:6, 1] = 0.6
+    mode, t1, t2 = assign_modes(None, seq, smp, cfg)
+    np.testing.assert_allclose(t1[1:6], 0.55)
+    assert np.all(mode[:6] == QUASI_STATIC) and t1[0] == pytest.approx(0.3)
 
 
 def test_simulated_release_is_caging_below_the_range():

@@ -9,7 +9,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-from ilcframe.errors import ConfigError
+from ilcframe.errors import ConfigError, InfeasiblePlanError
 from ilcframe.wholearm.planning.config import GoalConfig, SearchConfig
 from ilcframe.wholearm.planning.features import Feature
 from ilcframe.wholearm.planning.planner import mechanics_for, search
@@ -114,3 +114,46 @@ def test_the_goal_pool_counts_missing_swaps_only_with_a_swap_weight(make_task, m
     s.cfg = dataclasses.replace(s.cfg, swap_weight=2.0)
     assert s.pool_rank(one_swap) == pytest.approx(0.5 + 2.0 * 2)
     assert s.pool_rank(dataclasses.replace(one_swap, swaps=4)) == 0.5  # no more than required is rewarded
+
+
+@pytest.mark.parametrize(
+    "tie_break, min_switches, free",
+    [("auto", 3, True), ("auto", 2, True), ("auto", 1, False), ("keep", 3, False), ("search", 1, True)],
+)
+def test_auto_draws_the_finger_on_ties_only_for_tasks_asking_for_several_swaps(
+    make_task, make_planner, tie_break, min_switches, free
+):
+    s, _ = _roll_search(make_task, make_planner)
+    s.cfg = dataclasses.replace(s.cfg, tie_break=tie_break)
+    s.min_switches = min_switches
+    node = Subgoal(1, np.zeros(5), None, "test", 0, (), (), None, 0.5, swaps=0)
+    assert s.free_tie(True, node) is free
+    assert s.free_tie(False, node) is False  # no tie: the rank rule decides
+
+
+def test_a_goal_subgoal_whose_plan_is_refused_is_no_goal(setups, make_planner):
+    """``accept`` (the planner passes the schedule's own check, references.schedule_problem) refusing the first
+    goal subgoal: the search goes on to another one; refusing all of them: the failure says why."""
+    setup = setups["asym_hexagon"]
+    cfg = make_planner(0)
+    mech = mechanics_for(setup, cfg)
+    g = setup.task.goal
+    goal = GoalTest(setup.goal_pose, g.tol_position_m, np.deg2rad(g.tol_orientation_deg))
+    first = SubgoalSearch(mech, cfg.search, goal, g.min_mode_switches).run(setup.q_init, setup.V0)
+    refused = []
+
+    def once(path):
+        if refused:
+            return None
+        refused.append(path[-1].index)
+        return "too long for the test"
+
+    second = SubgoalSearch(mech, cfg.search, goal, g.min_mode_switches, accept=once).run(setup.q_init, setup.V0)
+    assert refused == [first.goal_index] and second.goal_index > first.goal_index
+    assert [s.index for s in second.path()][0] == 0 and second.path()[-1].goal_distance <= 1.0 + 1e-9
+    never = SubgoalSearch(
+        mech, dataclasses.replace(cfg.search, max_subgoals=first.goal_index + 30), goal, g.min_mode_switches,
+        accept=lambda path: "too long for the test",
+    )
+    with pytest.raises(InfeasiblePlanError, match="plan was refused; the first: too long for the test"):
+        never.run(setup.q_init, setup.V0)
