@@ -150,7 +150,8 @@ def test_a_goal_subgoal_whose_plan_is_refused_is_no_goal(setups, make_planner):
 
     second = SubgoalSearch(mech, cfg.search, goal, g.min_mode_switches, accept=once).run(setup.q_init, setup.V0)
     assert refused == [first.goal_index] and second.goal_index > first.goal_index
-    assert [s.index for s in second.path()][0] == 0 and second.path()[-1].goal_distance <= 1.0 + 1e-9
+    path = second.path()
+    assert path[0].index == 0 and path[-1].goal_distance <= 1.0 + 1e-9
     never = SubgoalSearch(
         mech, dataclasses.replace(cfg.search, max_subgoals=first.goal_index + 30), goal, g.min_mode_switches,
         accept=lambda path: "too long for the test",
