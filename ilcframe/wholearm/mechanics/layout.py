@@ -149,7 +149,7 @@ class MechanicsConfig:
     limit_velocity_finger: bool = False
     #: eq. 1 is reported singular above this condition number of [G_n^T  -J_nT]
     max_condition: float = 1e6
-    #: maximum number of contacts the parametrised LP is built for
+    #: maximum number of contacts the parametrised LP of ``lp_backend: cvxpy`` is built for (clarabel: any number)
     max_contacts: int = 10
 
     def validate(self, prefix: str) -> None:

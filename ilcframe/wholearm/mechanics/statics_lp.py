@@ -151,8 +151,7 @@ class ClarabelTorqueRange(_Base):
         self._zero_P: dict[int, sp.csc_matrix] = {}  # the LP's (empty) quadratic term, per problem size
 
     def solve(self, problem: StaticsProblem) -> TorqueRange:
-        """Torque range (eq. 3) of one configuration."""
-        self._check_size(problem)
+        """Torque range (eq. 3) of one configuration (any number of contacts: the LP is built to its size)."""
         n = problem.n
         k = n + 1  # one copy: [f (n), tau]
         Aeq = np.zeros((4, k))

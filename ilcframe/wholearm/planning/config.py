@@ -8,15 +8,15 @@ from the vertical until they touch it (:func:`ilcframe.wholearm.mechanics.grasp.
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass, field
 
 from ilcframe.experiment import check
 from ilcframe.wholearm.mechanics.modes import TIE_BREAKS
 
 FINGER_INDEX = {"left": 0, "right": 1}
-#: the planner's own tie-breaks: "search" (on a tie the planner draws either finger) and "auto" ("search" for a
-#: task asking for two or more control-mode swaps, "keep" otherwise; :mod:`ilcframe.wholearm.planning.subgoals`)
-PLANNER_ONLY_TIE_BREAKS = ("search", "auto")
+#: the planner's own tie-break: "search" (on a tie the planner draws either finger)
+PLANNER_ONLY_TIE_BREAKS = ("search",)
 #: tie-break strategies of eqs. 4-5 the planner accepts: the mechanics module's and the planner's own
 PLANNER_TIE_BREAKS = (*TIE_BREAKS, *PLANNER_ONLY_TIE_BREAKS)
 #: how phase 1 picks the subgoal of a uniform expansion
@@ -80,6 +80,26 @@ class TaskConfig:
 
 
 @dataclass(frozen=True)
+class MultiSwapConfig:
+    """Search settings that replace their namesakes in :class:`SearchConfig` for a task asking for at least
+    ``min_swaps`` control-mode swaps (docs/planner.md "Multi-swap tasks": measured, they plan the three-swap
+    asymmetric roll for 36 of 40 seeds, and cost the one-swap regular roll a fifth to a half of its seeds)."""
+
+    min_swaps: int = 2
+    tie_break: str = "search"
+    restart_subgoals: int | None = 100
+
+    def __post_init__(self) -> None:
+        check(self.min_swaps >= 1, "min_swaps", f"must be >= 1, got {self.min_swaps}")
+        check(self.tie_break in PLANNER_TIE_BREAKS, "tie_break", repr(self.tie_break), ", ".join(PLANNER_TIE_BREAKS))
+        check(
+            self.restart_subgoals is None or self.restart_subgoals >= 2,
+            "restart_subgoals",
+            f"must be null or >= 2, got {self.restart_subgoals}",
+        )
+
+
+@dataclass(frozen=True)
 class SearchConfig:
     """Phase 1: the randomized subgoal network (seeded, budgeted)."""
 
@@ -107,9 +127,12 @@ class SearchConfig:
     #: every new subgoal where gravity alone would turn the object toward the goal orientation (one
     #: environment vertex) gets one simulated caging release at once
     eager_caging: bool = True
-    #: eqs. 4-5 tie-break: "keep" the velocity finger, "search" (either finger, drawn at random), "auto" (search
-    #: where ``goal.min_mode_switches`` >= 2, keep otherwise), or another of the mechanics module's strategies
-    tie_break: str = "auto"
+    #: start a fresh tree from G_init (its own random stream) whenever the tree holds this many subgoals without
+    #: a goal; the budgets count all trees (None: one tree)
+    restart_subgoals: int | None = None
+    #: eqs. 4-5 tie-break: "keep" the velocity finger, "search" (either finger, drawn at random), or another of
+    #: the mechanics module's strategies
+    tie_break: str = "keep"
     #: a new contact is an overlap deeper than this (m); the motion stops just before it
     penetration_tol_m: float = 1e-5
     #: a configuration within this (max-norm of q) of a subgoal with the same contact state is a duplicate
@@ -134,9 +157,24 @@ class SearchConfig:
     sim_move_max_deg: float = 10.0
     #: simulated transitions: settle within this after the move, else rejected
     sim_max_settle_s: float = 1.5
+    #: the settings of a task asking for several swaps
+    multi_swap: MultiSwapConfig = field(default_factory=MultiSwapConfig)
+
+    def for_task(self, min_mode_switches: int) -> SearchConfig:
+        """These settings for a task asking for ``min_mode_switches`` swaps (``multi_swap`` applied if it asks
+        for at least ``multi_swap.min_swaps``)."""
+        m = self.multi_swap
+        if min_mode_switches < m.min_swaps:
+            return self
+        return dataclasses.replace(self, tie_break=m.tie_break, restart_subgoals=m.restart_subgoals)
 
     def __post_init__(self) -> None:
         check(self.max_subgoals >= 2, "max_subgoals", "must be >= 2")
+        check(
+            self.restart_subgoals is None or self.restart_subgoals >= 2,
+            "restart_subgoals",
+            f"must be null or >= 2, got {self.restart_subgoals}",
+        )
         check(self.max_expansions >= 1, "max_expansions", "must be >= 1")
         check(self.max_time_s > 0, "max_time_s", "must be > 0")
         check(self.step_deg > 0, "step_deg", "must be > 0")

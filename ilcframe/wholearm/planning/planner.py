@@ -41,7 +41,7 @@ PIECE_KINDS = ("hold", "quasi-static", "dynamic", "caging")
 
 
 def mechanics_for(setup: TaskSetup, cfg: PlannerConfig) -> Mechanics:
-    """The planner's model; the planner's own tie-breaks ("search", "auto") use "keep" inside it."""
+    """The planner's model; the planner's own tie-break "search" uses "keep" inside it."""
     tie = "keep" if cfg.search.tie_break in PLANNER_ONLY_TIE_BREAKS else cfg.search.tie_break
     return Mechanics(setup.rig, setup.obj, tie_break=tie)
 
@@ -163,6 +163,7 @@ def plan_info(
         "n_switches": seq.n_switches,
         "search": {
             "subgoals": len(net.subgoals),
+            "trees": net.trees,
             "contact_states": net.n_states(),
             "expansions": net.expansions,
             "elapsed_s": net.elapsed_s,

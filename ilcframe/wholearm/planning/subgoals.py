@@ -1,7 +1,8 @@
 """Phase 1 of the planner: the randomized subgoal network (SPEC §1 "Planner", seed 001 §V.B).
 
     network = {G_init}
-    repeat until a subgoal reaches G_goal or the budget (subgoals, expansions, seconds) is spent:
+    repeat until a subgoal reaches G_goal or the budget (subgoals, expansions, seconds; all trees) is spent:
+        if the network holds ``restart_subgoals`` subgoals: network = {G_init}, a fresh random stream
         if a new subgoal is owed an eager caging release (``eager_caging``: it touches the environment at one
             object vertex and gravity's moment about it turns the object toward the goal orientation): simulate
             that release from it, and go on with the next iteration
@@ -19,6 +20,11 @@
             determined, the released contacts open, the torque range of T = 1 - V non-empty
         follow it (:mod:`ilcframe.wholearm.planning.motion`) until the contact state changes, equilibrium is lost, the
             goal is reached or the travel is used up; its end (contacts closed exactly) is a new subgoal
+        a new subgoal inside G_goal with ``goal.min_mode_switches`` swaps on its path is the goal unless
+            ``accept`` refuses its path (the planner's: phase 2 cannot fit it into the task's duration)
+
+A task asking for ``multi_swap.min_swaps`` or more swaps is searched with ``multi_swap``'s tie-break and restarts
+(:meth:`SearchConfig.for_task`; docs/planner.md "Multi-swap tasks").
 
 Why cells and eager caging (docs/planner.md "Search strategies"): uniform selection over subgoals spends the
 budget where subgoals are dense, and a dynamic push that throws the object somewhere makes a dense cluster there
@@ -62,10 +68,6 @@ log = logging.getLogger(__name__)
 FINGER_NAMES = ("left", "right")
 #: a goal-biased expansion starts from one of this many subgoals nearest the goal
 GOAL_BIAS_POOL = 5
-#: ``tie_break: auto`` draws the finger on ties for tasks asking for this many swaps or more: measured, the
-#: asymmetric roll (3 swaps) plans for 16 of 20 seeds with drawn ties and 0 of 20 keeping V, while the regular
-#: roll (1 swap) plans for 19 of 20 keeping V and 9 of 20 with drawn ties (docs/planner.md "Ties")
-AUTO_SEARCH_SWAPS = 2
 #: a feature counts as closed at a subgoal within this gap (m): Newton's tolerance with room for rounding
 CLOSED_TOL_M = 1e-8
 
@@ -129,6 +131,8 @@ class Network:
     elapsed_s: float
     events: Counter = field(default_factory=Counter)
     start_failures: Counter = field(default_factory=Counter)
+    #: trees grown (``restart_subgoals``); ``subgoals`` holds the last one
+    trees: int = 1
 
     def path(self) -> list[Subgoal]:
         """Subgoals from G_init to the goal (raises if there is none)."""
@@ -201,7 +205,7 @@ class SubgoalSearch:
     ):
         self.m = mech
         self.accept = accept
-        self.cfg = cfg
+        self.cfg = cfg.for_task(min_mode_switches)
         self.goal = goal
         self.min_switches = min_mode_switches
         self.clock = clock
@@ -271,15 +275,6 @@ class SubgoalSearch:
                     out.append(tuple(S))
         return out
 
-    def free_tie(self, tie: bool, node: Subgoal) -> bool:
-        """Whether the search draws the velocity finger itself on a tie of eqs. 4-5 (the paper leaves a tie to
-        the control strategy): always with ``tie_break: search``; with ``auto`` where the task asks for
-        ``AUTO_SEARCH_SWAPS`` or more control-mode swaps (docs/planner.md "Ties")."""
-        if not tie:
-            return False
-        mode = self.cfg.tie_break
-        return mode == "search" or (mode == "auto" and self.min_switches >= AUTO_SEARCH_SWAPS)
-
     # ------------------------------------------------------------------------------------------ one expansion
     def draw_motion(self, node: Subgoal, rng: np.random.Generator, failures: Counter) -> tuple[Kept, int, float] | None:
         """A startable (kept, sign, travel) at ``node``, or None after ``tries_per_expansion`` attempts."""
@@ -291,7 +286,7 @@ class SubgoalSearch:
             S = sets[int(rng.integers(len(sets)))]
             asg = self.m.assignment(S, node.q, node.velocity_finger)
             V = asg.velocity_finger
-            if self.free_tie(asg.tie, node):
+            if asg.tie and self.cfg.tie_break == "search":
                 V = int(rng.integers(2))
             sign = 1 if rng.random() < 0.5 else -1
             travel = np.deg2rad(rng.uniform(self.cfg.travel_min_deg, self.cfg.travel_max_deg))
@@ -320,7 +315,7 @@ class SubgoalSearch:
         d0 = node.goal_distance
         for S in self.kept_sets(node):
             asg = self.m.assignment(S, node.q, node.velocity_finger)
-            fingers = (0, 1) if self.free_tie(asg.tie, node) else (asg.velocity_finger,)
+            fingers = (0, 1) if asg.tie and self.cfg.tie_break == "search" else (asg.velocity_finger,)
             for V in fingers:
                 tau = None
                 if len(S) == 3:
@@ -376,7 +371,7 @@ class SubgoalSearch:
             p_release = cfg.caging_probability if self.caging_possible(node) else 0.5
             kind = "release" if rng.random() < p_release else "push"
         asg = self.m.assignment(C, node.q, node.velocity_finger)
-        V = int(rng.integers(2)) if self.free_tie(asg.tie, node) else asg.velocity_finger
+        V = int(rng.integers(2)) if asg.tie and self.cfg.tie_break == "search" else asg.velocity_finger
         T = 1 - V
         if not any(f.finger == T for f in C):
             failures["sim_torque_finger_free"] += 1
@@ -415,9 +410,21 @@ class SubgoalSearch:
         cells: dict[tuple[int, int, int], list[Subgoal]] = {}  # selection "cell": object pose cell -> subgoals
         keys: list[tuple[int, int, int]] = []  # the cells in the order they were first reached
         self._file(root, cells, keys)
+        spent, self.trees = 0, 1  # subgoals of the trees given up (``restart_subgoals``), trees grown
         while goal_index is None:
-            if len(nodes) >= cfg.max_subgoals or expansions >= cfg.max_expansions or self.clock() - t0 > cfg.max_time_s:
+            if (
+                spent + len(nodes) >= cfg.max_subgoals
+                or expansions >= cfg.max_expansions
+                or self.clock() - t0 > cfg.max_time_s
+            ):
                 break
+            if cfg.restart_subgoals and len(nodes) >= cfg.restart_subgoals:  # a fresh tree, its own stream
+                spent += len(nodes)
+                rng = np.random.default_rng([cfg.seed, self.trees])
+                self.trees += 1
+                nodes, cage_queue, cells, keys = [root], [], {}, []
+                self.outcomes, self._followed = {}, {}
+                self._file(root, cells, keys)
             expansions += 1
             caging = bool(cage_queue)
             biased = not caging and rng.random() < cfg.goal_bias
@@ -457,7 +464,8 @@ class SubgoalSearch:
                     goal_index = sub.index
                 else:
                     self.rejected.append(why)
-        net = Network(nodes, goal_index, expansions, self.clock() - t0, events, failures)
+        self.subgoals_made = spent + len(nodes)  # over all trees
+        net = Network(nodes, goal_index, expansions, self.clock() - t0, events, failures, self.trees)
         if goal_index is None:
             raise InfeasiblePlanError(self.failure_message(net))
         log.info(
@@ -557,7 +565,7 @@ class SubgoalSearch:
     def failure_message(self, net: Network) -> str:
         cfg = self.cfg
         budget = []
-        if len(net.subgoals) >= cfg.max_subgoals:
+        if self.subgoals_made >= cfg.max_subgoals:
             budget.append(f"max_subgoals={cfg.max_subgoals}")
         if net.expansions >= cfg.max_expansions:
             budget.append(f"max_expansions={cfg.max_expansions}")
@@ -572,8 +580,12 @@ class SubgoalSearch:
                 children[s.motion.event] += 1
         blocking = {k: v for k, v in net.events.items() if k in (*BLOCKING_EVENTS, "equilibrium_lost")}
         reached_but_few_swaps = [s for s in net.subgoals if s.goal_distance <= 1.0]
+        trees = ""
+        if net.trees > 1:
+            trees = f"; {net.trees} trees of up to {cfg.restart_subgoals} subgoals, the last one below"
         lines = [
-            f"no plan from G_init to G_goal within the budget ({', '.join(budget) or 'budget'}; seed {cfg.seed}).",
+            f"no plan from G_init to G_goal within the budget ({', '.join(budget) or 'budget'}; seed {cfg.seed}"
+            f"{trees}).",
             f"explored: {len(net.subgoals)} subgoals in {net.n_states()} contact states from "
             f"{net.expansions} "
             f"expansions in {net.elapsed_s:.1f} s; motions ended by {dict(net.events)}; "

@@ -116,19 +116,28 @@ def test_the_goal_pool_counts_missing_swaps_only_with_a_swap_weight(make_task, m
     assert s.pool_rank(dataclasses.replace(one_swap, swaps=4)) == 0.5  # no more than required is rewarded
 
 
-@pytest.mark.parametrize(
-    "tie_break, min_switches, free",
-    [("auto", 3, True), ("auto", 2, True), ("auto", 1, False), ("keep", 3, False), ("search", 1, True)],
-)
-def test_auto_draws_the_finger_on_ties_only_for_tasks_asking_for_several_swaps(
-    make_task, make_planner, tie_break, min_switches, free
-):
-    s, _ = _roll_search(make_task, make_planner)
-    s.cfg = dataclasses.replace(s.cfg, tie_break=tie_break)
-    s.min_switches = min_switches
-    node = Subgoal(1, np.zeros(5), None, "test", 0, (), (), None, 0.5, swaps=0)
-    assert s.free_tie(True, node) is free
-    assert s.free_tie(False, node) is False  # no tie: the rank rule decides
+def test_multi_swap_settings_apply_only_to_tasks_asking_for_several_swaps():
+    cfg = SearchConfig()
+    assert cfg.tie_break == "keep" and cfg.restart_subgoals is None
+    assert cfg.for_task(1) is cfg  # the one-swap tasks keep the search they were measured with
+    three = cfg.for_task(3)
+    assert (three.tie_break, three.restart_subgoals) == ("search", 100)
+    assert dataclasses.replace(three, tie_break="keep", restart_subgoals=None) == cfg  # nothing else changes
+    with pytest.raises(ConfigError, match="restart_subgoals"):
+        SearchConfig(restart_subgoals=1)
+
+
+def test_restarts_leave_a_search_that_succeeds_before_them_unchanged_and_are_reproducible(setups, make_planner):
+    setup = setups["asym_hexagon"]
+    cfg = make_planner(0)
+    plain = search(setup, cfg)
+    late = search(setup, _with_search(cfg, restart_subgoals=len(plain.subgoals) + 1))
+    assert late.trees == 1 and _signature(late) == _signature(plain)
+    # restarting before that goal: later trees draw from their own streams, the same for the same seed
+    a = search(setup, _with_search(cfg, restart_subgoals=4, max_time_s=600.0))
+    b = search(setup, _with_search(cfg, restart_subgoals=4, max_time_s=600.0))
+    assert a.trees > 1 and a.trees == b.trees and _signature(a) == _signature(b)
+    assert len(a.subgoals) <= 4 and a.path()[0].index == 0
 
 
 def test_a_goal_subgoal_whose_plan_is_refused_is_no_goal(setups, make_planner):
