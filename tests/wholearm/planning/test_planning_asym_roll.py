@@ -4,9 +4,9 @@ left), with at least three control-mode swaps and quasi-static, dynamic and cagi
 
 One plan, made once: the default planner (a three-swap task: ``multi_swap``'s drawn ties and restarts), seed 0,
 ``max_time_s`` raised to 120 s so that the clock does not cut the search on a slow machine (measured here: 34
-subgoals, one tree, 6 s). It is the plan of ``experiment=wholearm_asym_hexagon_roll``. Checked against references that do
-not share the planner's code: the consistency checks of the tilt plans (``check_plan``), the resting edges from the
-object's own vertices, and the open-loop run in the Pymunk rig configured like the model.
+subgoals, one tree, 6 s). It is the plan of ``experiment=wholearm_asym_hexagon_roll``. Checked against references
+that do not share the planner's code: the consistency checks of the tilt plans (``check_plan``), the resting edges
+from the object's own vertices, and the open-loop run in the Pymunk rig configured like the model.
 """
 
 from __future__ import annotations
