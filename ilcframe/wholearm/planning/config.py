@@ -81,21 +81,22 @@ class TaskConfig:
 
 @dataclass(frozen=True)
 class MultiSwapConfig:
-    """Search settings that replace their namesakes in :class:`SearchConfig` for a task asking for at least
-    ``min_swaps`` control-mode swaps (docs/planner.md "Multi-swap tasks": measured, they plan the three-swap
-    asymmetric roll for 36 of 40 seeds, and cost the one-swap regular roll a fifth to a half of its seeds)."""
+    """The search of a task asking for at least ``min_swaps`` control-mode swaps: ``ties`` replaces
+    :attr:`SearchConfig.tie_break` and ``restart_every`` :attr:`SearchConfig.restart_subgoals` (docs/planner.md
+    "Multi-swap tasks": measured, they plan the three-swap asymmetric roll for 36 of 40 seeds, and cost the
+    one-swap regular roll up to half of its seeds)."""
 
     min_swaps: int = 2
-    tie_break: str = "search"
-    restart_subgoals: int | None = 100
+    ties: str = "search"
+    restart_every: int | None = 100
 
     def __post_init__(self) -> None:
         check(self.min_swaps >= 1, "min_swaps", f"must be >= 1, got {self.min_swaps}")
-        check(self.tie_break in PLANNER_TIE_BREAKS, "tie_break", repr(self.tie_break), ", ".join(PLANNER_TIE_BREAKS))
+        check(self.ties in PLANNER_TIE_BREAKS, "ties", repr(self.ties), ", ".join(PLANNER_TIE_BREAKS))
         check(
-            self.restart_subgoals is None or self.restart_subgoals >= 2,
-            "restart_subgoals",
-            f"must be null or >= 2, got {self.restart_subgoals}",
+            self.restart_every is None or self.restart_every >= 2,
+            "restart_every",
+            f"must be null or >= 2, got {self.restart_every}",
         )
 
 
@@ -166,7 +167,7 @@ class SearchConfig:
         m = self.multi_swap
         if min_mode_switches < m.min_swaps:
             return self
-        return dataclasses.replace(self, tie_break=m.tie_break, restart_subgoals=m.restart_subgoals)
+        return dataclasses.replace(self, tie_break=m.ties, restart_subgoals=m.restart_every)
 
     def __post_init__(self) -> None:
         check(self.max_subgoals >= 2, "max_subgoals", "must be >= 2")

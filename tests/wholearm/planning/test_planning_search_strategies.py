@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from ilcframe.errors import ConfigError, InfeasiblePlanError
-from ilcframe.wholearm.planning.config import GoalConfig, SearchConfig
+from ilcframe.wholearm.planning.config import GoalConfig, MultiSwapConfig, SearchConfig
 from ilcframe.wholearm.planning.features import Feature
 from ilcframe.wholearm.planning.planner import mechanics_for, search
 from ilcframe.wholearm.planning.subgoals import GoalTest, Subgoal, SubgoalSearch
@@ -125,6 +125,8 @@ def test_multi_swap_settings_apply_only_to_tasks_asking_for_several_swaps():
     assert dataclasses.replace(three, tie_break="keep", restart_subgoals=None) == cfg  # nothing else changes
     with pytest.raises(ConfigError, match="restart_subgoals"):
         SearchConfig(restart_subgoals=1)
+    with pytest.raises(ConfigError, match="ties"):
+        MultiSwapConfig(ties="sometimes")
 
 
 def test_restarts_leave_a_search_that_succeeds_before_them_unchanged_and_are_reproducible(setups, make_planner):
