@@ -5,7 +5,7 @@
 # the object about vertex 4 (which slides right along under the push while edge 3 slides over the corner) instead of
 # sliding it along the frictionless floor. The object lands on edge 3 with edge 2 against the stop's corner: origin
 # x = 0.0128 m (solved from the geometry: edge 2 meets (-0.02, 0.01) there). The paper's plan swaps the control
-# modes three times; so must this one. The default planner plans it for 16 of 20 seeds (docs/wholearm_roll.md).
+# modes three times; so must this one. The default planner plans it for 18 of 20 seeds (docs/wholearm_roll.md).
 # Lengths m, angles deg as named.
 defaults:
   - /schema/wholearm@_here_: task
