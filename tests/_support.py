@@ -33,6 +33,11 @@ def simulate_state_space(A, B, C, u):
     return np.array(ys)
 
 
+def campaign_overrides(experiment: str, cache) -> list[str]:
+    """A shipped campaign's overrides for an in-process run: no progress bar, plans cached under ``cache``."""
+    return [f"experiment={experiment}", "campaign.progress=false", f"reference.plan.cache_dir={cache}"]
+
+
 def run_trials(overrides: list[str], n_trials: int, seed: int = 0) -> dict[str, np.ndarray]:
     """Trials 1..n_trials of the composed experiment, in process (build, run_trial, learner.update, as the trial
     manager does, without the run dir): per-trial metrics as arrays (n_trials,). Every trial must succeed."""

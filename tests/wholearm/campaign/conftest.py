@@ -60,3 +60,10 @@ def make_reference():  # session scope: a plain function, safe under hypothesis
 @pytest.fixture(scope="session")
 def conf_yaml():
     return load_yaml
+
+
+@pytest.fixture(scope="module")
+def plan_cache(tmp_path_factory):
+    """A plan cache of the test module's own: the module's campaigns plan once and share the plan."""
+    return tmp_path_factory.mktemp("plans")
+

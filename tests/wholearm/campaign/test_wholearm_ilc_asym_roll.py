@@ -13,18 +13,13 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from _support import run_trials
+from _support import campaign_overrides, run_trials
 
 N_TRIALS = 10
 
 
-@pytest.fixture(scope="module")
-def plan_cache(tmp_path_factory):
-    return tmp_path_factory.mktemp("plans")
-
-
 def _overrides(cache) -> list[str]:
-    return ["experiment=wholearm_asym_hexagon_roll", "campaign.progress=false", f"reference.plan.cache_dir={cache}"]
+    return campaign_overrides("wholearm_asym_hexagon_roll", cache)
 
 
 @pytest.fixture(scope="module")
