@@ -22,7 +22,7 @@ resume: null                  # python -m ilcframe resume=<run_dir> continues a 
 #   strict_code: false          resume: refuse (true) or warn (false) when the code differs from the run's
 
 plant:                        # how to reach the plant (an experiment file adds what the plant is)
-  remote: null                # HOST:PORT of `python -m ilcframe.rig serve ...`; null = the simulator in process
+  remote: null                # HOST:PORT of `python -m ilcframe.plant serve ...`; null = the simulator in process
   retries: 0                  # re-sends of a trial whose plant was lost (timeout, disconnect) before the run stops
   timeout_s: 10.0             # longest silence from the plant during a trial (it sends a heartbeat every second)
   token: null                 # shared token a server not on localhost requires (or $ILCFRAME_PLANT_TOKEN)

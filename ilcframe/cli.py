@@ -17,13 +17,11 @@ from __future__ import annotations
 
 import logging
 import os
-import shutil
 import sys
 from pathlib import Path
 
 from ilcframe.errors import DivergenceError, IlcError
 
-EXIT = {"done": 0, "converged": 0, "diverged": 1, "stopped": 3}
 log = logging.getLogger("ilcframe")
 
 
@@ -38,16 +36,9 @@ def _finish(result) -> int:
     log.info("%s: %s", result.status, result.message)
     print(f"{result.status}: {result.message}", file=sys.stderr)
     print(result.run_dir.resolve())
-    return EXIT.get(result.status, 1)
+    from ilcframe.runner.manager import EXIT_CODES
 
-
-def _remove_if_empty_run(run_dir: Path) -> None:
-    """Hydra creates the run dir before validation; remove it if nothing of ours was written there."""
-    if not run_dir.is_dir():
-        return
-    ours = [p for p in run_dir.iterdir() if p.name != ".hydra" and not p.name.endswith(".log")]
-    if not ours:
-        shutil.rmtree(run_dir, ignore_errors=True)
+    return EXIT_CODES.get(result.status, 1)
 
 
 _TASK_STARTED = False  # set once Hydra has composed a config and called hydra_task
@@ -59,16 +50,41 @@ def hydra_task(cfg) -> int:
     from hydra.core.hydra_config import HydraConfig
     from hydra.types import RunMode
 
-    from ilcframe.runner.manager import TrialManager
+    from ilcframe.config.store import check_flag_overrides
 
     hc = HydraConfig.get()
     run_dir = Path(hc.runtime.output_dir)
+    try:  # the check composition made before Hydra ran is skipped for sweeps and runs with Hydra's flags
+        check_flag_overrides(cfg, list(hc.overrides.task))
+    except IlcError as e:
+        from ilcframe.rundir import remove_unstarted
+
+        remove_unstarted(run_dir)
+        if hc.mode == RunMode.MULTIRUN:
+            return {"status": "failed", "code": 2, "message": str(e)}
+        _fail(str(e))
     if hc.mode == RunMode.MULTIRUN:
         return _sweep_job(run_dir, cfg)  # a sweep's job: its own error handling and exit status
+    import contextlib
+
+    from ilcframe import rundir
+
+    with contextlib.ExitStack() as held:
+        try:
+            held.enter_context(rundir.exclusive(run_dir))
+        except IlcError as e:  # another process works in this run dir, and nothing of it was touched
+            _fail(str(e))
+        return _start_and_run(run_dir, cfg)
+
+
+def _start_and_run(run_dir: Path, cfg) -> int:
+    from ilcframe import rundir
+    from ilcframe.runner.manager import TrialManager
+
     try:
         manager = TrialManager.start(run_dir, cfg)
     except IlcError as e:
-        _remove_if_empty_run(run_dir)
+        rundir.remove_unstarted(run_dir, parent_named=str(cfg.get("experiment_name")))
         _fail(str(e))
     try:
         code = _finish(manager.run())
@@ -85,7 +101,7 @@ def hydra_task(cfg) -> int:
 
 def _sweep_job(run_dir: Path, cfg):
     """One job of a -m sweep: start or continue its run dir; the outcome dict goes back to the sweeper."""
-    from ilcframe.runner.sweep_job import run_job
+    from ilcframe.runner.sweep.job import run_job
 
     if cfg.get("resume"):
         return {"status": "failed", "code": 2, "message": "resume=<dir> cannot be combined with -m; "
@@ -94,15 +110,15 @@ def _sweep_job(run_dir: Path, cfg):
 
 
 def _is_sweep_dir(path: str) -> bool:
-    from ilcframe.recording.sweep import MANIFEST
+    from ilcframe.rundir import SWEEP_MANIFEST
 
-    return (Path(path) / MANIFEST).is_file() or (Path(path) / "multirun.yaml").is_file()
+    return (Path(path) / SWEEP_MANIFEST).is_file() or (Path(path) / "multirun.yaml").is_file()
 
 
 def resume_sweep(sweep_dir: str, overrides: list[str]) -> int:
     """Re-run the sweep's saved command with the same sweep dir; only resumable keys may be given."""
     from ilcframe.config.campaign import RESUMABLE_KEYS
-    from ilcframe.runner.sweep_manifest import saved_argv
+    from ilcframe.runner.sweep.manifest import saved_argv
 
     try:
         argv = saved_argv(Path(sweep_dir))
@@ -121,7 +137,7 @@ def resume_sweep(sweep_dir: str, overrides: list[str]) -> int:
 
 
 def report_sweep(sweep_dir: str) -> int:
-    from ilcframe.recording.sweep import format_jobs, load_sweep
+    from ilcframe.runner.sweep.load import format_jobs, load_sweep
 
     try:
         sweep = load_sweep(sweep_dir, verify_digests=False)
@@ -143,7 +159,8 @@ def _register_sweeper() -> None:
 def _sweep_exit() -> int:
     """After Hydra returns from a -m run: print the sweep's table and sweep dir, exit non-zero if a job did not
     succeed (4) or the sweep was refused (2)."""
-    from ilcframe.runner import sweep_report
+    from ilcframe.rundir import SWEEP_MANIFEST
+    from ilcframe.runner.sweep import report as sweep_report
 
     outcome = sweep_report.LAST
     if outcome is None:
@@ -154,20 +171,25 @@ def _sweep_exit() -> int:
     print(outcome.sweep_dir.resolve())
     if outcome.code:
         print(f"error: {len(outcome.bad)} sweep job(s) did not succeed: " + "; ".join(outcome.bad)
-              + f" (table above; {outcome.sweep_dir / 'sweep.json'})", file=sys.stderr)
+              + f" (table above; {outcome.sweep_dir / SWEEP_MANIFEST})", file=sys.stderr)
         sys.exit(outcome.code)
     return 0
 
 
 def resume(run_dir: str, overrides: list[str]) -> int:
+    from ilcframe import rundir
+    from ilcframe.errors import RunDirError
     from ilcframe.runner.manager import TrialManager
     from ilcframe.runner.resume import resume_config
 
     logging.basicConfig(level=logging.INFO, format="[%(asctime)s][%(name)s][%(levelname)s] %(message)s")
     try:
-        container = resume_config(run_dir, overrides)
-        manager = TrialManager.open(run_dir, container)
-        return _finish(manager.run())
+        if not Path(run_dir).is_dir():
+            raise RunDirError(f"resume: {run_dir} is not a directory")
+        with rundir.exclusive(run_dir):
+            container = resume_config(run_dir, overrides)
+            manager = TrialManager.open(run_dir, container)
+            return _finish(manager.run())
     except DivergenceError as e:
         print(Path(run_dir).resolve())
         _fail(str(e), 1)
@@ -197,8 +219,62 @@ def report(run_dir: str) -> int:
     return 0
 
 
+USAGE = """\
+usage:
+  python -m ilcframe [experiment=NAME] [KEY=VALUE ...]          run a campaign (default experiment: {default})
+  python -m ilcframe resume=DIR [campaign.n_trials=N ...]       continue a run dir or a sweep dir
+  python -m ilcframe report=DIR                                 a run's per-trial metrics; a sweep's job table
+  python -m ilcframe -m KEY=A,B [hydra/launcher=joblib]         a sweep: one resumable run dir per job
+  python -m ilcframe experiment=NAME --cfg job                  print the composed config, every default included
+  python -m ilcframe --hydra-help                               Hydra's own flags
+
+  Add hydra.searchpath=[file:///abs/my_conf] (or pkg://my_lab.conf) to use configs of your own.
+{resumable}
+  Exit status: 0 done or converged, 1 diverged, 2 bad input, 3 stopped, 4 a sweep job did not succeed.
+  Other commands: python -m ilcframe.plan, .bench, .vision, .notebook, .plant serve (each has --help).
+
+config groups (GROUP=OPTION) on the search path{where}:
+{groups}"""
+
+
+def print_help(argv: list[str]) -> int:
+    """``--help``: the commands, and every config group's options on the search path (the user's included)."""
+    import textwrap
+
+    from ilcframe.config.campaign import RESUMABLE_KEYS
+    from ilcframe.config.store import check_searchpath, group_options, user_searchpath
+
+    searchpath = user_searchpath(argv) or []
+    try:
+        check_searchpath(searchpath)
+        groups = group_options(searchpath)
+    except IlcError as e:
+        _fail(str(e))
+    lines = [textwrap.fill(", ".join(options) or "(none)", 116, initial_indent=f"  {group}: ",
+                           subsequent_indent="      ") for group, options in groups.items()]
+    resumable = textwrap.fill(", ".join(RESUMABLE_KEYS) + ".", 116, initial_indent="  On resume only these keys "
+                              "may change: ", subsequent_indent="    ")
+    print(USAGE.format(default="wholearm_asym_hexagon", resumable=resumable,
+                       where=f" ({', '.join(searchpath)} and ilcframe's)" if searchpath else "",
+                       groups="\n".join(lines)))
+    return 0
+
+
+def _check_dir_free(argv: list[str]) -> None:
+    """A run dir (or sweep dir) named on the command line that another process works in is refused before Hydra
+    writes its .hydra/ there."""
+    from ilcframe.rundir import check_free
+
+    key = "hydra.sweep.dir=" if {"-m", "--multirun"} & set(argv) else "hydra.run.dir="
+    for arg in argv:
+        if arg.startswith(key):
+            check_free(arg.split("=", 1)[1])
+
+
 def main(argv: list[str] | None = None) -> int:
     argv = list(sys.argv[1:] if argv is None else argv)
+    if "--help" in argv or "-h" in argv:
+        return print_help(argv)
     special = {a.split("=", 1)[0]: a.split("=", 1)[1] for a in argv if a.startswith(("resume=", "report="))}
     rest = [a for a in argv if not a.startswith(("resume=", "report="))]
     if "resume" in special and special["resume"] not in ("", "null"):
@@ -216,6 +292,7 @@ def main(argv: list[str] | None = None) -> int:
 
     try:
         config_path = check_before_hydra("config", argv)
+        _check_dir_free(argv)
     except IlcError as e:
         _fail(str(e))
     _register_sweeper()

@@ -79,6 +79,17 @@ class PlantLostError(PlantError):
     """The plant did not answer in time or disconnected during a trial (after ``plant.retries`` retries)."""
 
 
+class PlantReplyError(PlantError):
+    """The plant sent a message that does not follow the protocol (docs/plant_protocol.md); ``problem`` says what
+    was wrong with it. Nothing of the trial is committed."""
+
+    def __init__(self, endpoint: str, what: str, problem: str):
+        self.problem = problem
+        super().__init__(f"the plant at {endpoint} sent a malformed reply to {what}: {problem}; the trial is not "
+                         "committed. Fix the plant (or its link) and continue with "
+                         "`python -m ilcframe resume=<run_dir>`")
+
+
 class ContractError(IlcError):
     """An experiment or learner broke the contract of :mod:`ilcframe.experiment` (a declared metric missing from a
     record, a memory with other keys, shapes or dtypes than the learner's ``initial()``): a bug in that experiment."""

@@ -27,10 +27,9 @@ dataclass, with errors naming the key.
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Callable
 from importlib.metadata import EntryPoint, entry_points
-from typing import Any, Protocol
+from typing import Protocol
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
@@ -149,7 +148,3 @@ def build_experiment(cfg: DictConfig) -> Experiment:
     if not isinstance(name, str):
         raise ConfigError("experiment_name", f"must name an experiment, got {name!r}", ", ".join(experiment_names()))
     return experiment_builder(name)(without_plant_link(cfg))
-
-
-def asdict(obj: Any) -> dict[str, Any]:
-    return dataclasses.asdict(obj)

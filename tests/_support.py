@@ -55,11 +55,30 @@ def run_trials(overrides: list[str], n_trials: int, seed: int = 0) -> dict[str, 
     return {key: np.array([m[key] for m in metrics]) for key in metrics[0]}
 
 
-def run_cli(args: list[str], cwd: Path, timeout: float = 120, **kw) -> subprocess.CompletedProcess:
-    """Run ``python -m ilcframe ARGS`` in a subprocess, as a user would."""
-    env = {**os.environ, "MPLBACKEND": "Agg"}
+def run_cli(args: list[str], cwd: Path, timeout: float = 120, env: dict[str, str] | None = None,
+            **kw) -> subprocess.CompletedProcess:
+    """Run ``python -m ilcframe ARGS`` in a subprocess, as a user would (``env``: variables to add)."""
+    env = {**os.environ, "MPLBACKEND": "Agg", **(env or {})}
     return subprocess.run([sys.executable, "-m", "ilcframe", *args], cwd=cwd, capture_output=True, text=True,
                           timeout=timeout, env=env, **kw)
+
+
+PLUGIN = ROOT / "tests" / "plugin_pkg"
+PLUGIN_SEARCHPATH = "hydra.searchpath=[pkg://ilcframe_demo_plugin.conf]"
+
+
+def install_plugin(target: Path) -> dict[str, str]:
+    """Install tests/plugin_pkg (a lab's own experiment package) into ``target``, not into the test venv, so
+    tests running in parallel never see it come and go; returns the environment that puts it on the path."""
+    import shutil
+
+    src = target / "src"  # built from a copy: a build in tests/plugin_pkg itself would race with another worker's
+    shutil.copytree(PLUGIN, src, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
+    pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "-q"]
+    subprocess.run([*pip, "install", "--no-deps", "--no-build-isolation", "--target", str(target / "site"), str(src)],
+                   check=True, timeout=300, capture_output=True)
+    target = target / "site"
+    return {"PYTHONPATH": os.pathsep.join(filter(None, [str(target), os.environ.get("PYTHONPATH")]))}
 
 
 def _ledger_len(run: Path) -> int:
@@ -132,11 +151,11 @@ def assert_runs_identical(a: Path, b: Path, n_trials: int) -> None:
 
 
 def dynamic_window(n: int, dynamic: slice, constant: slice) -> tuple[np.ndarray, np.ndarray]:
-    """(mode, constant_torque) of n samples: DYNAMIC over ``dynamic``, a constant-torque window over ``constant``."""
-    from ilcframe.wholearm.campaign.reference import DYNAMIC
+    """(mode, constant_torque) of n samples: dynamic over ``dynamic``, a constant-torque window over ``constant``."""
+    from ilcframe.wholearm.mechanics.modes import ManipulationMode
 
     mode = np.zeros(n, dtype=int)
-    mode[dynamic] = DYNAMIC
+    mode[dynamic] = ManipulationMode.DYNAMIC
     const = np.zeros(n, dtype=bool)
     const[constant] = True
     return mode, const

@@ -1,7 +1,7 @@
 # @package _global_
 # Whole-arm manipulation of the asymmetric hexagon learned over trials (SPEC §1, seed 001 Section V): PD feedback +
 # PD-type ILC on the velocity-controlled finger (eqs. 6-7), optimisation-based ILC on the torque-controlled finger
-# (eqs. 8-9), the roles switching at the plan's control-mode switches, the object measured by the camera only.
+# (eqs. 8-9), the roles swapping at the plan's control-mode swaps, the object measured by the camera only.
 # Trial 1 (the plan with feedback only) misses the goal: the planned push is too weak for the heavier object and the
 # weaker motors, which fall back onto the resting edge instead of tilting; the compliant velocity finger lags.
 # Keys: ilcframe/wholearm/campaign/config.py (learner, controller, mismatch, trial, faults), wholearm.py

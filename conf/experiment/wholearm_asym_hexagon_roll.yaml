@@ -1,12 +1,12 @@
 # @package _global_
-# Whole-arm ILC on the paper's whole manipulation (issue 16; docs/wholearm_roll.md): the asymmetric hexagon (SPEC §1,
+# Whole-arm ILC on the paper's whole manipulation (docs/wholearm_roll.md): the asymmetric hexagon (SPEC §1,
 # 353 g) rolled 63.8 deg about vertex 4 from edge 4 onto edge 3, on the rig with the stop 20 mm left
 # (conf/rig/two_finger_stop_left.yaml, conf/task/asym_hexagon_roll.yaml), with three control-mode swaps and
 # quasi-static, dynamic and caging stretches like the paper's seed-001 plan. The default planner (seed 0; for a
 # three-swap task ties of the rank rule drawn by the search, planner.search.multi_swap) plans it in 34 subgoals. The push's constant is learned apart from
 # any lead (learner.push_constant: split). Mismatch, servo and learner as wholearm_regular_hexagon_roll.
 # Measured (campaign seed 0, 17 trials): RMS object position 1.92 mm at trial 1, 0.46 mm at trial 17 (24 %); every
-# trial ends at the goal; the push constant rises from the plan's 0.95 to 1.43 N m (docs/wholearm_roll.md "Item 2").
+# trial ends at the goal; the push constant rises from the plan's 0.95 to 1.43 N m (docs/wholearm_roll.md "The asymmetric hexagon's campaign").
 defaults:
   - /rig: two_finger_stop_left
   - /object: asym_hexagon

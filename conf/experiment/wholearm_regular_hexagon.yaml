@@ -1,7 +1,7 @@
 # @package _global_
 # Whole-arm manipulation of the regular hexagon learned over trials (SPEC §1, seed 001 Section V, Figs. 13-14): PD
 # feedback + PD-type ILC on the velocity-controlled finger (eqs. 6-7), optimisation-based ILC on the torque-controlled
-# finger (eqs. 8-9), the roles switching at the plan's control-mode switch, the object measured by the camera only.
+# finger (eqs. 8-9), the roles swapping at the plan's control-mode swap, the object measured by the camera only.
 # Same rig and mismatch as wholearm_asym_hexagon. The tilt needs the guiding (right) finger to press ~1.2-1.4 N m and
 # the left one to push ~0.2 N m harder than the plan's trial-1 torque; with less push the hexagon slides flat along
 # the frictionless palm instead (a threshold: just below it the error is larger, so eq. 9's local secant walks away

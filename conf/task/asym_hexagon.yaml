@@ -13,4 +13,4 @@ object: asym_hexagon       # conf/object/<object>.yaml
 goal:                      # G_goal: resting pose on rest_edge at x_m, turned by tilt_deg about the edge's end vertex
   x_m: 0.0118
   tilt_deg: -13.26         # < 0: clockwise about the edge's second vertex (v5), which stays on the floor
-  min_mode_switches: 1     # the learning campaign needs both controllers in both roles
+  min_swaps: 1             # the learning campaign needs both controllers in both roles

@@ -18,4 +18,4 @@ initial:
 goal:
   rest_edge: 3             # the next edge: a 63.8 deg counter-clockwise roll about vertex 4
   x_m: 0.0128
-  min_mode_switches: 3     # the paper's seed-001 plan: three swaps
+  min_swaps: 3             # the paper's seed-001 plan: three swaps

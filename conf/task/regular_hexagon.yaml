@@ -12,4 +12,4 @@ object: regular_hexagon
 goal:
   x_m: -0.0194
   tilt_deg: 13.4           # > 0: counter-clockwise about the edge's first vertex (v4)
-  min_mode_switches: 1
+  min_swaps: 1

@@ -17,4 +17,4 @@ initial:
 goal:
   rest_edge: 3             # the next edge: a 60 deg counter-clockwise roll about vertex 4
   x_m: 0.0308
-  min_mode_switches: 1
+  min_swaps: 1

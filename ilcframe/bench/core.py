@@ -19,7 +19,7 @@ from pathlib import Path
 
 from ilcframe.bench._util import emit
 from ilcframe.config.store import compose_config
-from ilcframe.runner.ledger import read_ledger
+from ilcframe.rundir import read_ledger
 from ilcframe.runner.manager import TrialManager
 from ilcframe.runner.resume import resume_config
 

@@ -7,21 +7,32 @@ Hydra's override parser and is applied as Hydra applies it (``OmegaConf.update(.
 config; a config-group name such as ``rig=...`` goes through a real composition), then
 :meth:`~ilcframe.runner.manager.TrialManager.start` builds the experiment into a temporary run dir (no trial).
 
+Range cases (:meth:`Target.range_cases`, 15 % of the examples): a numeric key set just outside its documented range,
+which must be refused with a ConfigError naming the key. The range is the field's declared one
+(:func:`ilcframe.config.sections.ranged`), read from the composed config's schema types; an undeclared int field
+named as a count (:data:`COUNT_NAME`) or float field named as a limit, duration or size (:data:`LIMIT_NAME`) is
+nonnegative by its name, unless :data:`SIGNED_NAMES` documents why not; a bool key must refuse a number.
+
 Outcomes:
 
-- ``built``:      the override was accepted and the run was built;
-- ``slow``:       accepted, and the build was still running at the time limit (``--limit-s``): cut short;
-- ``rejected``:   an :class:`~ilcframe.errors.IlcError` (the one allowed failure);
-- ``traceback``:  any other exception: a bug;
-- ``nonfinite``:  a NaN or infinite value was accepted (built or slow) by a field that does not document one as
-                  meaningful (:data:`ilcframe.config.sections.NONFINITE_OK_KEYS`): a bug.
+- ``built``:        the override was accepted and the run was built;
+- ``validated``:    accepted by every check, the build stopped at its expensive stage (``--validate-only``:
+                    :mod:`ilcframe.config.validate_only`; the whole-arm planner's search);
+- ``slow``:         accepted, and the build was still running at the time limit (``--limit-s``): cut short;
+- ``rejected``:     an :class:`~ilcframe.errors.IlcError` (the one allowed failure);
+- ``traceback``:    any other exception: a bug;
+- ``nonfinite``:    a NaN or infinite value was accepted (built, validated or slow) by a field that does not
+                    document one as meaningful (:data:`ilcframe.config.sections.NONFINITE_OK_KEYS`): a bug;
+- ``out_of_range``: a range case not refused by a ConfigError naming its key: a bug.
 
 Prints one JSON line per outcome kind with its count and up to ``--show`` examples, then a total line.
 Options: ``--examples N`` (default 5000), ``--seed S``, ``--limit-s T`` (default 2; 0: none),
-``--experiments a,b``. Each build runs in a forked child process, killed at the limit; every
+``--experiments a,b``, ``--validate-only``. Each build runs in a forked child process, killed at the limit; every
 check of a build runs before its slow part (the whole-arm planner plans last), so a short limit loses little; a
 traceback met after the limit would be missed, and a build cut short with a NaN in it is given a second look of
-``CONFIRM_S`` before it counts as ``nonfinite``.
+``CONFIRM_S`` before it counts as ``nonfinite``. With ``--validate-only`` (what the tests use) each build stops
+where its checks end, whatever the machine's speed, and runs with its temporary dir as the working directory (no
+plan cache of the caller's is read or written); ``--limit-s`` is then only a guard against a hang.
 """
 
 from __future__ import annotations
@@ -32,6 +43,7 @@ import json
 import math
 import os
 import pickle
+import re
 import select
 import shutil
 import signal
@@ -47,8 +59,9 @@ from typing import Any
 
 import numpy as np
 
-from ilcframe.config.sections import NONFINITE_OK_KEYS
-from ilcframe.config.store import compose_config, conf_dir
+from ilcframe.config.sections import NONFINITE_OK_KEYS, field_range
+from ilcframe.config.store import check_flag_overrides, compose_config, conf_dir
+from ilcframe.config.validate_only import ValidationComplete, validation_only
 from ilcframe.errors import IlcError
 
 #: bad values as Hydra override text, each with whether it is non-finite
@@ -62,7 +75,20 @@ BAD_ELEMENTS: tuple[str, ...] = ("abc", "nan", "inf", "-inf", "0", "-1", "1e300"
 BASE_OVERRIDES = ("campaign.progress=false",)
 CLI_KEYS = ("resume",)
 CONFIRM_S = 20.0  # the time limit of the second look at a build cut short with a non-finite value in it
-OUTCOMES = ("built", "slow", "rejected", "traceback", "nonfinite")
+OUTCOMES = ("built", "validated", "slow", "rejected", "traceback", "nonfinite", "out_of_range")
+#: an undeclared int field with such a name is a count (or a seed, an index into a count): >= 0
+COUNT_NAME = re.compile(r"^(n_|max_|min_)|iterations|count|samples|steps|every|decimation|batch|supersample|"
+                        r"vertices|threads|retries|tries|candidates|contacts|swaps|seed|horizon|hidden|layers|order")
+#: an undeclared float field with such a name is a limit, a tolerance, a duration or a size: >= 0
+LIMIT_NAME = re.compile(r"limit|^max_|^min_|_max_|_min_|tol|cap_|_s$|"
+                        r"(length|width|height|radius|square|gap|slop|residual|deviation)_m$")
+#: field names matching the rules above whose documented range includes negative values, and why
+SIGNED_NAMES = {
+    "palm_height_m": "a height above the plate: a position, may lie below it",
+    "finger_height_m": "a height above the plate: a position, may lie below it",
+}
+#: the values a bool key must refuse (OmegaConf itself would read them as true)
+BAD_FLAGS = ("-1", "2")
 
 
 @dataclass(frozen=True)
@@ -71,6 +97,9 @@ class Case:
     override: str  # Hydra override text, e.g. "learner.kLP=nan"
     key: str
     nonfinite: bool
+    #: a range case: the key that a ConfigError must name; ``rule`` says where its range comes from
+    expect_key: str | None = None
+    rule: str = ""
 
 
 @dataclass(frozen=True)
@@ -110,9 +139,42 @@ class Target:
         _walk(container, "", self.leaves, self.lists)
         # ``resume=`` is taken by the CLI before any composition (a run dir path, checked by ``resume()``)
         self.leaves = [k for k in self.leaves if k not in CLI_KEYS]
+        self.range_cases = self._range_cases()
+
+    def _range_cases(self) -> list[Case]:
+        """Every range case of this experiment (module docstring), in key order."""
+        from omegaconf import DictConfig, OmegaConf
+        from omegaconf.nodes import BooleanNode, FloatNode, IntegerNode
+
+        out = []
+        for key in self.leaves:
+            parent_key, _, name = key.rpartition(".")
+            parent = OmegaConf.select(self.cfg, parent_key) if parent_key else self.cfg
+            node = parent._get_node(name) if isinstance(parent, DictConfig) else None
+            if isinstance(node, BooleanNode):
+                where = f"{getattr(OmegaConf.get_type(parent), '__name__', '?')}.{name}"
+                out += [Case(self.experiment, f"{key}={v}", key, False, key, f"bool ({where})") for v in BAD_FLAGS]
+                continue
+            if not isinstance(node, (IntegerNode, FloatNode)):
+                continue
+            integer = isinstance(node, IntegerNode)
+            schema = OmegaConf.get_type(parent)
+            declared = field_range(schema, name)
+            where = f"{getattr(schema, '__name__', schema)}.{name}"
+            if declared is not None:
+                values, rule = declared.outside(integer), f"declared {declared.text()} ({where})"
+            elif name not in SIGNED_NAMES and (COUNT_NAME if integer else LIMIT_NAME).search(name):
+                values, rule = [-1 if integer else -1.0], f"by its name: >= 0 ({where})"
+            else:
+                continue
+            out += [Case(self.experiment, f"{key}={v!r}", key, False, key, rule) for v in values]
+        return out
 
     def case(self, rng: np.random.Generator) -> Case:
-        """A random bad override: a leaf (60 %), a list element (25 %) or a whole section (15 %)."""
+        """A random bad override: a range case (15 %), else a leaf (51 %), a list element (21 %) or a whole section
+        (13 %)."""
+        if self.range_cases and rng.random() < 0.15:
+            return self.range_cases[rng.integers(len(self.range_cases))]
         u = rng.random()
         if u < 0.15 or not self.leaves:
             key = self.sections[rng.integers(len(self.sections))]
@@ -136,19 +198,22 @@ class Target:
         text[index] = value
         return Case(self.experiment, f"{key}=[{','.join(text)}]", key, value in NONFINITE)
 
-    def build(self, case: Case, limit_s: float) -> Outcome:
+    def build(self, case: Case, limit_s: float, validate_only: bool = False) -> Outcome:
         """Apply ``case`` as the CLI would and build the run in a temporary dir, in a forked child process (so a
-        build cut short at ``limit_s`` leaves nothing half-done in this one); ``limit_s <= 0``: here, no limit."""
+        build cut short at ``limit_s`` leaves nothing half-done in this one); ``limit_s <= 0``: here, no limit.
+        ``validate_only``: the build stops where its checks end (module docstring); ``limit_s`` is a hang guard."""
         t0 = time.perf_counter()
         if limit_s <= 0:
-            kind, detail = self._build_here(case)
+            kind, detail = self._build_here(case, validate_only)
         else:
-            kind, detail = _in_child(lambda: self._build_here(case), limit_s)
-        if kind == "slow" and case.nonfinite and self._lands_nonfinite(case):
+            kind, detail = _in_child(lambda: self._build_here(case, validate_only), limit_s)
+        if kind == "slow" and case.nonfinite and not validate_only and self._lands_nonfinite(case):
             if limit_s < CONFIRM_S:  # cut short with a NaN still in: accepted, or the checks just slow (load)?
                 kind, detail = self.build(case, CONFIRM_S).kind, detail
             else:
                 kind = "nonfinite"
+        if case.expect_key is not None and not (kind == "rejected" and names_key(detail, case.expect_key)):
+            kind, detail = "out_of_range", f"{kind}: {detail or 'accepted'} (range {case.rule})"
         return Outcome(kind, case, detail, time.perf_counter() - t0)
 
     def _lands_nonfinite(self, case: Case) -> bool:
@@ -175,20 +240,44 @@ class Target:
         _apply_override(cfg, case.override)
         return cfg
 
-    def _build_here(self, case: Case) -> tuple[str, str]:
+    def _build_here(self, case: Case, validate_only: bool = False) -> tuple[str, str]:
         from ilcframe.runner.manager import TrialManager
 
         tmp = Path(tempfile.mkdtemp(prefix="ilcframe-fuzz-"))
+        cwd = Path.cwd()
+        cfg = None
         try:
             cfg = self.configured(case)
-            TrialManager.start(tmp / "run", cfg)
+            if validate_only:  # relative paths (the plan cache) resolve in the empty temporary dir
+                os.chdir(tmp)
+                with validation_only():
+                    TrialManager.start(tmp / "run", cfg)
+            else:
+                TrialManager.start(tmp / "run", cfg)
             return ("nonfinite" if _nonfinite_accepted(case, cfg) else "built"), ""
+        except ValidationComplete as e:
+            return ("nonfinite" if _nonfinite_accepted(case, cfg) else "validated"), str(e)
         except IlcError as e:
             return "rejected", str(e).splitlines()[0]
         except Exception as e:  # the point of the fuzzer: anything else is a bug
             return "traceback", f"{type(e).__name__}: {str(e).splitlines()[0] if str(e) else ''} (at {_where(e)})"
         finally:
+            os.chdir(cwd)
             shutil.rmtree(tmp, ignore_errors=True)
+
+
+def names_key(detail: str, key: str) -> bool:
+    """Whether an IlcError's first line ``detail`` is a ConfigError naming ``key``: the key itself, or a key of its
+    section (an ancestor or a sibling: a check relating two fields) with the field's name in the message."""
+    m = re.match(r"config key '([^']+)': (.*)", detail)
+    if not m:
+        return False
+    named, problem = m.groups()
+    if named == key:
+        return True
+    section, _, field = key.rpartition(".")
+    related = key.startswith(named + ".") or named.rpartition(".")[0] == section or named.startswith(section + ".")
+    return related and (named.endswith("." + field) or re.search(rf"\b{re.escape(field)}\b", problem) is not None)
 
 
 def _in_child(fn: Any, limit_s: float) -> tuple[str, str]:
@@ -288,6 +377,7 @@ def _apply_override(cfg: Any, line: str) -> None:
         ConfigLoaderImpl._apply_overrides_to_config(overrides, cfg)
     except HydraException as e:  # compose_config reports these the same way
         raise ConfigError("overrides", str(e).splitlines()[0], "python -m ilcframe --help") from None
+    check_flag_overrides(cfg, [line])  # as compose_config does after composing
 
 
 @contextlib.contextmanager
@@ -299,7 +389,7 @@ def _open(cfg: Any) -> Iterator[None]:
 
 
 def run(n_examples: int, seed: int, limit_s: float, experiments: Sequence[str] | None = None,
-        progress: bool = False) -> list[Outcome]:
+        progress: bool = False, validate_only: bool = False) -> list[Outcome]:
     """``n_examples`` random cases spread over ``experiments`` (default: all), each built once."""
     names = list(experiments or experiment_files())
     rng = np.random.default_rng(seed)
@@ -309,8 +399,8 @@ def run(n_examples: int, seed: int, limit_s: float, experiments: Sequence[str] |
         name = names[i % len(names)]
         if name not in targets:
             targets[name] = Target(name)
-        out.append(targets[name].build(targets[name].case(rng), limit_s))
-        if progress and out[-1].kind in ("traceback", "nonfinite"):
+        out.append(targets[name].build(targets[name].case(rng), limit_s, validate_only))
+        if progress and out[-1].kind in ("traceback", "nonfinite", "out_of_range"):
             o = out[-1]
             print(f"fuzz: {o.kind}: {o.case.experiment} {o.case.override}: {o.detail}", file=sys.stderr, flush=True)
         if progress and (i + 1) % 100 == 0:
@@ -329,11 +419,12 @@ def main(argv: list[str]) -> None:
     p.add_argument("--limit-s", type=float, default=2.0)
     p.add_argument("--experiments", default="")
     p.add_argument("--show", type=int, default=5)
+    p.add_argument("--validate-only", action="store_true")
     a = p.parse_args(argv)
     logging.disable(logging.WARNING)  # the builds' own warnings would drown the counts
     names = [n for n in a.experiments.split(",") if n] or None
     t0 = time.perf_counter()
-    outcomes = run(a.examples, a.seed, a.limit_s, names, progress=True)
+    outcomes = run(a.examples, a.seed, a.limit_s, names, progress=True, validate_only=a.validate_only)
     counts = Counter(o.kind for o in outcomes)
     by_kind: dict[str, list[Outcome]] = defaultdict(list)
     for o in outcomes:
@@ -343,5 +434,6 @@ def main(argv: list[str]) -> None:
                  for o in by_kind[kind][: a.show]]
         emit("fuzz_outcome", outcome=kind, count=counts.get(kind, 0), examples=shown)
     per_exp = Counter(o.case.experiment for o in outcomes)
-    emit("fuzz", examples=len(outcomes), seed=a.seed, limit_s=a.limit_s, counts=dict(counts),
+    emit("fuzz", examples=len(outcomes), seed=a.seed, limit_s=a.limit_s, validate_only=a.validate_only,
+         counts=dict(counts),
          per_experiment=dict(per_exp), wall_s=round(time.perf_counter() - t0, 1))

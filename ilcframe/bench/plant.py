@@ -1,4 +1,4 @@
-"""``python -m ilcframe.bench plant``: the per-trial overhead of a remote plant (``python -m ilcframe.rig serve``
+"""``python -m ilcframe.bench plant``: the per-trial overhead of a remote plant (``python -m ilcframe.plant serve``
 in another process on localhost) against the same trial in process, for the finger and the whole-arm trial.
 
 Per experiment, trials alternate in process / remote (same memory, same seed) so the shared machine's load hits
@@ -45,7 +45,7 @@ QUICK_WHOLEARM = ["experiment=wholearm_asym_hexagon", "reference.kind=push", "re
 
 
 def _serve(overrides: list[str], port_file: Path) -> subprocess.Popen:
-    proc = subprocess.Popen([sys.executable, "-m", "ilcframe.rig", "serve", *overrides, "--port", "0",
+    proc = subprocess.Popen([sys.executable, "-m", "ilcframe.plant", "serve", *overrides, "--port", "0",
                              "--port-file", str(port_file)], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.monotonic() + 600  # a first whole-arm serve may plan
     while not port_file.exists():

@@ -1,11 +1,11 @@
-"""``python -m ilcframe.bench vision``: pose accuracy and speed of the emulated camera (SPEC §1, issue 7).
+"""``python -m ilcframe.bench vision``: pose accuracy and speed of the emulated camera (SPEC §1).
 
 For each noise level (the default camera config with its read and shot noise std scaled by 0.3, 1 and 3):
 calibrate from rendered checkerboards, then render and estimate ``--n`` random object poses (x ∈ [−0.12, 0.12] m,
 y ∈ [0, 0.2] m, theta uniform over the circle, a random twist for motion blur, the two fingers at random angles
 that do not cut into the object) and compare with the ground truth. One JSON line per level:
 
-    noise_level, position_rms_mm, orientation_rms_deg, render_ms, estimate_ms   (the issue's keys)
+    noise_level, position_rms_mm, orientation_rms_deg, render_ms, estimate_ms   (one JSON line per noise level)
     valid_fraction, max_position_error_mm, max_orientation_error_deg, gross_errors (valid frames off by more
     than 2 mm or 1 deg: must be 0), calibration_rms_px, plate_pose_rms_px, render_median_ms,
     estimate_median_ms, render_cpu_ms, estimate_cpu_ms (process CPU time per frame), render_best_ms,
@@ -13,7 +13,7 @@ that do not cut into the object) and compare with the ground truth. One JSON lin
     interference), estimate_tracking_median_ms (a smooth trajectory estimated with the last pose as hint),
     opencv_threads
 
-``--foreign``: instead, the foreign-camera lab sets of issue 15 (``ilcframe.vision.labset.FOREIGN_SETS``: 18
+``--foreign``: instead, the foreign-camera lab sets (``ilcframe.vision.labset.FOREIGN_SETS``: 18
 checkerboard views, reference view(s), 60 frames each; 1280x960 f=1150 k1=-0.11 tilt 4° with JPEG frames and
 800x600 f=600 k1=-0.28 tilt 9° with two reference placements; bright and dark markers) are rendered to image
 files and run through the user's commands (``calibrate``, ``estimate`` with the default ``polarity: auto``,

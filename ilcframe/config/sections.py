@@ -10,7 +10,10 @@ it. In that order it checks
 4. that every float in it, nested lists and sub-dataclasses included, is finite and at most :data:`MAX_MAGNITUDE`
    in size (no quantity here comes near it: a bigger one is a typo), unless its field opts out with
    ``field(metadata=NONFINITE_OK)`` because NaN or inf means something there (say so in the field's docs);
-5. values, in the dataclass's ``__post_init__`` (with :func:`check`).
+5. that every number lies in its field's declared range (``field = ranged(default, ge=..., gt=..., le=..., lt=...)``,
+   the declarative way to state a count's, a limit's or a size's range; the config fuzzer reads the same
+   declarations), before any ``__post_init__`` computes with it;
+6. values, in the dataclass's ``__post_init__`` (with :func:`check`).
 
 Every failure becomes a :class:`~ilcframe.errors.ConfigError` naming ``key.<field>``, what was given and what is
 allowed; so does a ``TypeError`` or ``ValueError`` that a ``__post_init__`` raises on a value it did not expect.
@@ -40,6 +43,85 @@ NONFINITE_OK: dict[str, bool] = {"nonfinite_ok": True}
 NONFINITE_OK_KEYS: set[str] = set()
 
 
+@dataclasses.dataclass(frozen=True)
+class Range:
+    """A numeric field's documented range: ``ge <= v`` / ``gt < v`` below, ``v <= le`` / ``v < lt`` above (None:
+    unbounded on that side). ``None`` as the value itself always passes (an Optional field's "off")."""
+
+    ge: float | None = None
+    gt: float | None = None
+    le: float | None = None
+    lt: float | None = None
+
+    def contains(self, v: float) -> bool:
+        return not ((self.ge is not None and v < self.ge) or (self.gt is not None and v <= self.gt)
+                    or (self.le is not None and v > self.le) or (self.lt is not None and v >= self.lt))
+
+    def text(self) -> str:
+        """The range as the error message shows it: ``>= 1``, ``> 0 and <= 1``."""
+        parts = [f"{op} {b:g}" for op, b in ((">=", self.ge), (">", self.gt), ("<=", self.le), ("<", self.lt))
+                 if b is not None]
+        return " and ".join(parts) or "any number"
+
+    def outside(self, integer: bool) -> list[float]:
+        """Values just outside each bound (for the config fuzzer): the nearest integers for an int field."""
+        def step(b: float) -> float:
+            return 1e-3 * max(1.0, abs(b))
+
+        out: list[float] = []
+        if self.ge is not None:
+            out.append(math.ceil(self.ge) - 1 if integer else self.ge - step(self.ge))
+        if self.gt is not None:
+            out.append(math.floor(self.gt) if integer else self.gt)
+        if self.le is not None:
+            out.append(math.floor(self.le) + 1 if integer else self.le + step(self.le))
+        if self.lt is not None:
+            out.append(math.ceil(self.lt) if integer else self.lt)
+        return out
+
+
+def ranged(default: Any = dataclasses.MISSING, *, ge: float | None = None, gt: float | None = None,
+           le: float | None = None, lt: float | None = None, default_factory: Any = dataclasses.MISSING) -> Any:
+    """A dataclass field whose value must lie in the given range: ``n_samples: int = ranged(2000, ge=1)``.
+    :func:`typed_section` refuses a value outside it with a ConfigError naming the key and the range."""
+    meta = {"range": Range(ge=ge, gt=gt, le=le, lt=lt)}
+    if default_factory is not dataclasses.MISSING:
+        return dataclasses.field(default_factory=default_factory, metadata=meta)
+    return dataclasses.field(default=default, metadata=meta)
+
+
+def field_range(schema: Any, name: str) -> Range | None:
+    """The declared :class:`Range` of field ``name`` of dataclass ``schema`` (None: none declared)."""
+    if not (isinstance(schema, type) and dataclasses.is_dataclass(schema)):
+        return None
+    f = next((f for f in dataclasses.fields(schema) if f.name == name), None)
+    return f.metadata.get("range") if f is not None else None
+
+
+def check_ranges(node: Any, schema: Any, key: str) -> None:
+    """Raise ``ConfigError`` (with :func:`check`) at the first number of ``node`` (the merged section as plain
+    containers) outside its field's declared range, nested dataclasses (also in lists and mappings) included."""
+    if not (isinstance(schema, type) and dataclasses.is_dataclass(schema)) or not isinstance(node, Mapping):
+        return
+    hints = _hints(schema)
+    for f in dataclasses.fields(schema):
+        if f.name not in node:
+            continue
+        value, sub = node[f.name], f"{key}.{f.name}"
+        rng = f.metadata.get("range")
+        if rng is not None and isinstance(value, (int, float)) and not isinstance(value, bool):
+            check(rng.contains(value), sub, f"must be {rng.text()}, got {value!r}")
+        for inner in _dataclasses_in(hints.get(f.name)):
+            if isinstance(value, Mapping) and typing.get_origin(hints.get(f.name)) is not dict:
+                check_ranges(value, inner, sub)
+            elif isinstance(value, Mapping):
+                for k, v in value.items():
+                    check_ranges(v, inner, f"{sub}.{k}")
+            elif isinstance(value, (list, tuple)):
+                for i, v in enumerate(value):
+                    check_ranges(v, inner, f"{sub}[{i}]")
+
+
 def typed_section(cfg: DictConfig | Mapping[str, Any] | None, schema: type[T], key: str) -> T:
     """Convert config section ``key`` to the dataclass ``schema``, validating types and values.
 
@@ -58,7 +140,8 @@ def typed_section(cfg: DictConfig | Mapping[str, Any] | None, schema: type[T], k
         given = OmegaConf.to_container(cfg if isinstance(cfg, DictConfig) else OmegaConf.create(cfg or {}),
                                        resolve=True)
         check_structure(given, schema, key)
-        check_finite(given, key, opt_out)
+        check_config_finite(given, key, opt_out)
+        check_ranges(OmegaConf.to_container(merged, resolve=True), schema, key)
         return OmegaConf.to_object(merged)  # type: ignore[return-value]
     except ConfigError as e:
         sub = e.key if e.key == key or e.key.startswith(key + ".") else f"{key}.{_field_path(schema, e.key, cfg)}"
@@ -73,7 +156,7 @@ def typed_section(cfg: DictConfig | Mapping[str, Any] | None, schema: type[T], k
                           _keys_of(schema)) from None
 
 
-def check_finite(node: Any, key: str, opt_out: frozenset[str] = frozenset()) -> None:
+def check_config_finite(node: Any, key: str, opt_out: frozenset[str] = frozenset()) -> None:
     """Raise ``ConfigError`` at the first NaN or infinite float in ``node`` (mappings and lists, recursively),
     except under the dotted field paths in ``opt_out``."""
     if isinstance(node, float) and not math.isfinite(node):
@@ -85,10 +168,10 @@ def check_finite(node: Any, key: str, opt_out: frozenset[str] = frozenset()) -> 
             sub = f"{key}.{k}"
             rel = sub.split(".", 1)[1] if "." in sub else sub
             if not any(rel == o or rel.startswith(o + ".") for o in opt_out):
-                check_finite(v, sub, frozenset(o.split(".", 1)[1] for o in opt_out if o.startswith(f"{k}.")))
+                check_config_finite(v, sub, frozenset(o.split(".", 1)[1] for o in opt_out if o.startswith(f"{k}.")))
     elif isinstance(node, (list, tuple)):
         for i, v in enumerate(node):
-            check_finite(v, f"{key}[{i}]", opt_out)
+            check_config_finite(v, f"{key}[{i}]", opt_out)
 
 
 def check_structure(node: Any, hint: Any, key: str) -> None:
@@ -155,14 +238,16 @@ def _dataclasses_in(hint: Any) -> list[type]:
 def _field_path(schema: type, name: str, given: Any) -> str:
     """The dotted path of field ``name`` inside ``schema``: a ``__post_init__`` check names its own field only, and
     one of a nested dataclass (``planner.search``) would lose its section. Where several nested dataclasses have the
-    field, the one the config ``given`` sets wins; a name found nowhere is returned as it is."""
+    field, the one whose own values fail that check wins (two sections of one schema, ``learner.velocity_q_filter``
+    and ``learner.torque_q_filter``), then the one the config ``given`` sets; a name found nowhere is returned as
+    it is."""
     return (_find_field(schema, name, given) if dataclasses.is_dataclass(schema) else None) or name
 
 
 def _find_field(schema: type, name: str, given: Any) -> str | None:
     if name in {f.name for f in dataclasses.fields(schema)}:
         return name
-    found = []  # (the config sets it, path)
+    found = []  # (nested schema, its config, path)
     hints = _hints(schema)
     for f in dataclasses.fields(schema):
         sub = hints.get(f.name)
@@ -170,8 +255,28 @@ def _find_field(schema: type, name: str, given: Any) -> str | None:
             inner = given.get(f.name) if isinstance(given, (Mapping, DictConfig)) else None
             path = _find_field(sub, name, inner)
             if path is not None:
-                found.append((isinstance(inner, (Mapping, DictConfig)) and name in inner, f"{f.name}.{path}"))
-    return max(found, key=lambda t: t[0])[1] if found else None  # max keeps the first of equals
+                found.append((sub, inner, f"{f.name}.{path}"))
+    if len(found) <= 1:
+        return found[0][2] if found else None
+
+    def rank(c: tuple[type, Any, str]) -> tuple[bool, bool]:
+        sub, inner, _ = c
+        return _fails_on(sub, inner, name), isinstance(inner, (Mapping, DictConfig)) and name in inner
+
+    return max(found, key=rank)[2]  # max keeps the first of equals
+
+
+def _fails_on(schema: type, given: Any, name: str) -> bool:
+    """Whether ``given`` alone, as a ``schema``, fails a check naming field ``name`` (only on the error path)."""
+    try:
+        base = OmegaConf.structured(schema)
+        writable(base)
+        OmegaConf.to_object(OmegaConf.merge(base, given if isinstance(given, (Mapping, DictConfig)) else {}))
+    except ConfigError as e:
+        return e.key.rpartition(".")[2] == name.rpartition(".")[2]
+    except Exception:  # any other failure: no evidence for this candidate
+        return False
+    return False
 
 
 def _keys_of(schema: type) -> str:

@@ -69,9 +69,54 @@ def check_before_hydra(config_name: str, argv: list[str]) -> str:
     when it starts). Returns the config path for ``hydra.main``."""
     config_path = str(conf_dir())
     register_schemas()
+    check_searchpath(user_searchpath(argv) or [])
     if not any(a.startswith("-") for a in argv):
         compose_config(config_name, argv)
     return config_path
+
+
+def _repository(searchpath: Sequence[str]):
+    """Hydra's view of the package's configs with ``searchpath`` appended (what a composition searches)."""
+    from hydra._internal.config_repository import ConfigRepository
+    from hydra._internal.utils import create_config_search_path
+
+    csp = create_config_search_path(str(conf_dir()))
+    for entry in searchpath:
+        csp.append("user", entry)
+    return ConfigRepository(csp)
+
+
+def check_searchpath(searchpath: Sequence[str]) -> None:
+    """Every entry of a user's search path must be a config directory Hydra can read: ConfigError otherwise (Hydra
+    itself only warns that it is "not available" and then fails on the first name it cannot find)."""
+    if not searchpath:
+        return
+    sources = {src.path: src for src in _repository(searchpath).get_sources()}
+    for entry in searchpath:
+        scheme, _, where = entry.partition("://")
+        if scheme not in ("file", "pkg") or not where:
+            raise ConfigError("hydra.searchpath", f"{entry!r} is not a search path entry",
+                              "file:///absolute/dir or pkg://package.module")
+        src = sources.get(where)
+        if src is not None and src.available():
+            continue
+        if scheme == "file":
+            raise ConfigError("hydra.searchpath", f"{entry}: no such directory", "an absolute path, file:///abs/dir")
+        raise ConfigError(
+            "hydra.searchpath", f"{entry}: package {where!r} cannot be imported. A plugin's config package must be "
+            "installed and ship an __init__.py beside its YAML files, declared as package data (pyproject.toml: "
+            f"[tool.setuptools.package-data] \"{where}\" = [\"**/*.yaml\"]); README: 'Use ilcframe in your own "
+            "project'")
+
+
+def group_options(searchpath: Sequence[str] = ()) -> dict[str, list[str]]:
+    """Config group -> the names of its options, over the package's configs and ``searchpath`` (a user's configs
+    and a plugin's included). Hydra's own groups and the schemas are left out."""
+    from hydra.core.object_type import ObjectType
+
+    repo = _repository(searchpath)
+    return {group: sorted(repo.get_group_options(group, ObjectType.CONFIG))
+            for group in sorted(repo.get_group_options("", ObjectType.GROUP)) if group not in ("hydra", "schema")}
 
 
 def searchpath_override(searchpath: Sequence[str]) -> str:
@@ -89,7 +134,7 @@ def take_searchpath_args(argv: Sequence[str]) -> list[str]:
     of Hydra's command line for the commands that parse their own arguments (``.vision``, ``.bench``)."""
     rest = []
     for arg in argv:
-        path = _user_searchpath([arg])
+        path = user_searchpath([arg])
         if path is None:
             rest.append(arg)
         else:
@@ -97,7 +142,7 @@ def take_searchpath_args(argv: Sequence[str]) -> list[str]:
     return rest
 
 
-def _user_searchpath(overrides: Sequence[str]) -> list[str] | None:
+def user_searchpath(overrides: Sequence[str]) -> list[str] | None:
     for o in overrides:
         if o.startswith("hydra.searchpath="):
             return [s.strip() for s in o.split("=", 1)[1].strip("[]").split(",") if s.strip()]
@@ -135,16 +180,47 @@ def compose_config(config_name: str | None = "config", overrides: Sequence[str] 
 
     global _searchpath
     overrides = list(overrides)
-    user = _user_searchpath(overrides)
+    user = user_searchpath(overrides)
     if user is not None:
+        check_searchpath(user)
         _searchpath = user
     elif _searchpath:
         overrides.append(searchpath_override(_searchpath))
     try:
         with _hydra():
-            return compose(config_name=config_name, overrides=overrides, return_hydra_config=return_hydra_config)
+            cfg = compose(config_name=config_name, overrides=overrides, return_hydra_config=return_hydra_config)
     except (HydraException, ValueError, TypeError) as e:  # Hydra raises the last two on a group set to a non-name
         raise composition_error(e) from None
+    check_flag_overrides(cfg, overrides)
+    return cfg
+
+
+def check_flag_overrides(cfg: DictConfig, overrides: Sequence[str]) -> None:
+    """An override of a bool key must say ``true`` or ``false`` (or ``null`` where the key is optional): OmegaConf
+    itself turns ``-1``, ``2`` or ``'yes'`` into True, so a flag given a number would pass unnoticed. ConfigError
+    naming the key otherwise."""
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+    from hydra.errors import HydraException
+    from omegaconf.errors import OmegaConfBaseException
+    from omegaconf.nodes import BooleanNode
+
+    try:
+        parsed = OverridesParser.create().parse_overrides(list(overrides))
+    except HydraException:  # composition accepted them; nothing here to add
+        return
+    for o in parsed:
+        if o.is_delete() or o.is_sweep_override():
+            continue
+        parent, _, leaf = o.key_or_group.rpartition(".")
+        try:
+            node = OmegaConf.select(cfg, parent, default=None) if parent else cfg
+        except OmegaConfBaseException:  # a parent that does not resolve: composition reported what it could
+            continue
+        child = node._get_node(leaf) if isinstance(node, DictConfig) and leaf in node else None
+        value = o.value()
+        if isinstance(child, BooleanNode) and not (value is None or isinstance(value, bool)
+                                                   or (isinstance(value, str) and value.startswith("${"))):
+            raise ConfigError(o.key_or_group, f"must be true or false, got {o.get_value_element_as_str()}")
 
 
 def composition_error(e: Exception) -> ConfigError:

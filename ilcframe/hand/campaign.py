@@ -38,7 +38,8 @@ from scipy.signal import butter, filtfilt
 
 from ilcframe.errors import ConfigError
 from ilcframe.experiment import Memory, check, typed_section
-from ilcframe.hand.config import load_controller, load_hand
+from ilcframe.hand.config import ControllerConfig, load_controller, load_hand
+from ilcframe.hand.model import Hand
 from ilcframe.hand.reference import hand_references
 from ilcframe.hand.runs import make_controller, make_plant, output_grid, run_finger
 from ilcframe.hand.signal import UniformSignal
@@ -119,10 +120,9 @@ class HandILCExperiment:
     name = "hand_ilc"
     primary_metric = "total_error_E"
 
-    def __init__(self, cfg: DictConfig):
-        self.hand = load_hand(cfg.get("hand"))
-        self.controller_cfg = load_controller(cfg.get("controller"))
-        learner_cfg = typed_section(cfg.get("learner"), HandLearnerConfig, "learner")
+    def __init__(self, hand: Hand, controller_cfg: ControllerConfig, learner_cfg: HandLearnerConfig):
+        self.hand = hand
+        self.controller_cfg = controller_cfg
         self.refs = hand_references(self.hand)
         self.t = output_grid(self.hand)
         self.controllers = {
@@ -177,12 +177,13 @@ class HandILCExperiment:
             **{f"E_{name}": e for name, e in per_finger.items()},
         }
         log.info("hand_ilc trial %d: E = %.5g", k, metrics["total_error_E"])
+        signals = {"desired": desired, "actual": actual, "error": error, "torque": torque, "feedforward": ff}
         return TrialRecord(
             t=self.t,
-            signals={"desired": desired, "actual": actual, "error": error, "torque": torque, "feedforward": ff},
+            signals=signals,
             metrics=metrics,
             info={
-                "joints": self.joint_names,
+                "channel_names": {name: self.joint_names for name in signals},
                 "units": {"desired": "rad", "actual": "rad", "error": "rad", "torque": "N m", "feedforward": "N m"},
                 "controller": self.controller_cfg.name,
             },
@@ -190,4 +191,6 @@ class HandILCExperiment:
 
 
 def build(cfg: DictConfig) -> HandILCExperiment:
-    return HandILCExperiment(cfg)
+    """Every section validated first (an error names its key), then the experiment built from the typed parts."""
+    return HandILCExperiment(load_hand(cfg.get("hand")), load_controller(cfg.get("controller")),
+                             typed_section(cfg.get("learner"), HandLearnerConfig, "learner"))

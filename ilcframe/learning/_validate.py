@@ -26,7 +26,7 @@ def as_signal(x: object, name: str) -> tuple[np.ndarray, bool]:
         raise LearningInputError(f"{name}: the signal has no samples (N = 0)")
     was_1d = arr.ndim == 1
     arr2 = arr[:, None] if was_1d else arr
-    check_finite(arr2, name)
+    check_array_finite(arr2, name)
     return arr2, was_1d
 
 
@@ -35,7 +35,7 @@ def restore(x: np.ndarray, was_1d: bool) -> np.ndarray:
     return x[:, 0] if was_1d else x
 
 
-def check_finite(arr: np.ndarray, name: str) -> None:
+def check_array_finite(arr: np.ndarray, name: str) -> None:
     """Raise naming the first (sample, channel) that is NaN or inf."""
     bad = ~np.isfinite(arr)
     if bad.any():
@@ -60,7 +60,7 @@ def gain_matrix(k: object, m: int, name: str, psd_tol: float = 1e-12) -> np.ndar
     feedforward against the error. Raises :class:`LearningInputError` naming the gain otherwise.
     """
     arr = np.asarray(k, dtype=float)
-    check_finite(np.atleast_1d(arr), name)
+    check_array_finite(np.atleast_1d(arr), name)
     if arr.ndim == 0:
         if arr < 0:
             raise LearningInputError(f"learning gain {name} = {float(arr)} is negative; use a gain >= 0")
@@ -95,7 +95,7 @@ def weight_matrix(w: object, n: int, name: str, definite: bool = False) -> np.nd
     Requires symmetric, and positive semidefinite (``definite=False``) or definite (``definite=True``).
     """
     arr = np.asarray(w, dtype=float)
-    check_finite(np.atleast_1d(arr), name)
+    check_array_finite(np.atleast_1d(arr), name)
     if arr.ndim == 0:
         mat = float(arr) * np.eye(n)
     elif arr.ndim == 1:

@@ -1,7 +1,7 @@
 """A Foxglove WebSocket server streaming a running campaign (``campaign.live=true``; the ``foxglove-sdk`` package).
 
 Open Foxglove, "Open connection", ``ws://localhost:8765`` (``campaign.live_port``). Topics and schemas are those of
-the trial logs (``ilcframe.recording.schemas``), so a layout made for the MCAP logs works live:
+the trial logs (``ilcframe.recording.mcap_schemas``), so a layout made for the MCAP logs works live:
 
     /signals/<name>   ilcframe.SignalSample {t, value, k}: while trial k runs, every ``live_decimation``-th sample of
                       the signals its plant reports (finger: desired, measured, command; whole-arm: theta,
@@ -31,7 +31,7 @@ from ilcframe.config.campaign import CampaignConfig
 from ilcframe.errors import ConfigError
 from ilcframe.experiment import Experiment, Memory
 from ilcframe.plant.contract import Observer, SplitExperiment, run_split_trial
-from ilcframe.recording import schemas as S
+from ilcframe.recording import mcap_schemas as S
 from ilcframe.signals import TrialRecord
 
 log = logging.getLogger(__name__)

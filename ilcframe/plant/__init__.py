@@ -3,7 +3,7 @@
 ILC rigs run their real-time loop (PD feedback at 1 kHz) on their own controller; between trials they take the
 reference and the feedforward and return the recorded trial. So the unit of exchange is one trial:
 
-    campaign                                        plant (python -m ilcframe.rig serve, or a lab's rig)
+    campaign                                        plant (python -m ilcframe.plant serve, or a lab's rig)
     inputs = experiment.plant_inputs(memory, k)  -> check against limits, execute trial k with the trial seed
     record = experiment.evaluate(memory, k, ...) <- time-first signals, camera frames, info (fault, counts)
 

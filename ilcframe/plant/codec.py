@@ -12,6 +12,7 @@ back as read-only views of the received frames. Anything malformed raises :class
 from __future__ import annotations
 
 import json
+import math
 from collections.abc import Mapping, Sequence
 from typing import Any
 
@@ -60,13 +61,23 @@ def _buffer(frame: Any) -> memoryview:
     return memoryview(frame.buffer if hasattr(frame, "buffer") else frame)
 
 
+class _NonFinite(Exception):
+    pass
+
+
+def _no_constant(name: str) -> Any:
+    raise _NonFinite(name)
+
+
 def decode_header(frame: Any) -> dict[str, Any]:
     raw = _buffer(frame)
     if raw.nbytes > MAX_HEADER_BYTES:
         raise ProtocolError("bad_request", f"header of {raw.nbytes} bytes exceeds {MAX_HEADER_BYTES}")
     try:
-        head = json.loads(raw.tobytes())
-    except (UnicodeDecodeError, json.JSONDecodeError) as e:
+        head = json.loads(raw.tobytes(), parse_constant=_no_constant)
+    except _NonFinite as e:
+        raise ProtocolError("bad_request", f"header holds {e} (JSON has no NaN/inf)") from None
+    except ValueError as e:  # JSONDecodeError, UnicodeDecodeError
         raise ProtocolError("bad_request", f"header is not JSON: {e}") from None
     if not isinstance(head, dict) or head.get("protocol") != PROTOCOL:
         raise ProtocolError("bad_request", f"header is not an {PROTOCOL} message")
@@ -89,14 +100,16 @@ def decode(frames: Sequence[Any]) -> tuple[dict[str, Any], dict[str, np.ndarray]
                                            f"{len(blob_specs)} blobs")
     arrays: dict[str, np.ndarray] = {}
     for spec, frame in zip(specs, frames[1:]):
-        try:
-            name, dtype, shape = str(spec["name"]), str(spec["dtype"]), tuple(int(s) for s in spec["shape"])
-        except (KeyError, TypeError, ValueError):
-            raise ProtocolError("bad_request", f"array descriptor {spec!r} needs name, dtype, shape") from None
+        if not isinstance(spec, dict) or not isinstance(spec.get("name"), str) \
+                or not isinstance(spec.get("dtype"), str) or not isinstance(spec.get("shape"), list) \
+                or not all(isinstance(s, int) and not isinstance(s, bool) for s in spec["shape"]):
+            raise ProtocolError("bad_request", f"array descriptor {spec!r:.120} needs name, dtype (strings) and "
+                                               "shape (a list of integers)")
+        name, dtype, shape = spec["name"], spec["dtype"], tuple(spec["shape"])
         if dtype not in DTYPES or any(s < 0 for s in shape):
             raise ProtocolError("bad_request", f"array {name!r}: dtype {dtype!r}, shape {list(shape)}")
         buf = _buffer(frame)
-        need = int(np.prod(shape, dtype=np.int64)) * np.dtype(dtype).itemsize
+        need = math.prod(shape) * np.dtype(dtype).itemsize  # exact: no int64 wrap-around
         if buf.nbytes != need:
             raise ProtocolError("bad_request", f"array {name!r} {dtype}{list(shape)} needs {need} bytes, got "
                                                f"{buf.nbytes}")

@@ -2,22 +2,27 @@
 
 It is the experiment built from the same config, with only the plant part replaced by a request to the remote
 plant: inputs and evaluation are the local experiment's own, so metrics, learner updates and logs are computed
-exactly as in process, from the arrays the plant returns.
+exactly as in process, from the arrays the plant returns. A result that does not fit them (an array missing, not
+time-first on the trial's grid, ``info`` without what ``evaluate`` reads) raises
+:class:`~ilcframe.errors.PlantReplyError` naming the problem, before anything of the trial is written.
 """
 
 from __future__ import annotations
 
+import logging
 from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
-from ilcframe.errors import ConfigError
+from ilcframe.errors import ConfigError, PlantReplyError
 from ilcframe.experiment import Experiment, Memory, build_experiment
 from ilcframe.plant.client import PlantClient, PlantLink
 from ilcframe.plant.codec import seed_json
 from ilcframe.plant.contract import Observer, SplitExperiment
 from ilcframe.signals import TrialRecord
+
+log = logging.getLogger(__name__)
 
 
 class RemoteExperiment:
@@ -34,7 +39,22 @@ class RemoteExperiment:
         """Trial k, ``observe`` called on every ``progress_every``-th sample the plant streams (0: none)."""
         inputs = self.local.plant_inputs(memory, k)
         out = self.client.run_trial(k, seed_json(rng), inputs, observe, progress_every)
-        return self.local.evaluate(memory, k, inputs, out)
+        what = f"trial {k}"
+        lengths = {a.shape[0] for a in inputs.values() if a.ndim}
+        if len(lengths) == 1:
+            n = lengths.pop()
+            bad = [f"{name} {list(a.shape)}" for name, a in out.signals.items() if a.ndim == 0 or a.shape[0] != n]
+            if bad:
+                raise PlantReplyError(self.client.endpoint, what, f"result arrays not time-first on the trial's "
+                                                                  f"{n} samples: {', '.join(bad)}")
+        try:
+            return self.local.evaluate(memory, k, inputs, out)
+        except (KeyError, IndexError, TypeError, ValueError) as e:  # what the plant sent does not fit evaluate
+            log.debug("trial %d: evaluate failed on the plant's result", k, exc_info=True)
+            got = ", ".join(f"{name} {a.dtype.str}{list(a.shape)}" for name, a in out.signals.items()) or "none"
+            raise PlantReplyError(self.client.endpoint, what, f"its result does not fit experiment "
+                                  f"{self.name!r} ({type(e).__name__}: {e}); it sent arrays {got}, info keys "
+                                  f"{sorted(out.info)}") from e
 
     def close(self) -> None:
         self.client.close()

@@ -1,4 +1,6 @@
-"""MCAP trial logs and run loading: ``write_trial``, ``read_trial``, ``load_run``, ``load_sweep``.
+"""MCAP trial logs and run loading: ``write_trial``, ``read_trial``, ``load_run``.
+
+A sweep dir loads with ``ilcframe.runner.sweep.load_sweep``.
 
 Imported lazily so that ``import ilcframe.recording`` stays cheap for the trial manager.
 """
@@ -12,8 +14,6 @@ _EXPORTS = {
     "write_trial": "ilcframe.recording.writer",
     "read_trial": "ilcframe.recording.reader",
     "load_run": "ilcframe.recording.run",
-    "load_sweep": "ilcframe.recording.sweep",
-    "Sweep": "ilcframe.recording.sweep",
     "Run": "ilcframe.recording.run",
 }
 

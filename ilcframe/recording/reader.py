@@ -9,7 +9,7 @@ Every failure becomes :class:`~ilcframe.errors.CorruptTrialError` naming the fil
 mcap library's exception chained.
 
 Round trip: ``t``, signals (float64, shapes (N,), (N, 1), (N, n), ... as written), metrics, status, info and
-frames come back bit-exactly (NaN payloads included; see :mod:`ilcframe.recording.schemas`).
+frames come back bit-exactly (NaN payloads included; see :mod:`ilcframe.recording.mcap_schemas`).
 """
 
 from __future__ import annotations
@@ -39,7 +39,7 @@ from mcap.summary import Summary
 from mcap.writer import MCAP0_MAGIC
 
 from ilcframe.errors import CorruptTrialError
-from ilcframe.recording import schemas as S
+from ilcframe.recording import mcap_schemas as S
 from ilcframe.signals import CameraFrame, TrialRecord
 
 Source = str | os.PathLike[str] | IO[bytes]

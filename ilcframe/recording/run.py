@@ -37,15 +37,11 @@ from omegaconf.errors import OmegaConfBaseException
 
 from ilcframe.errors import CorruptTrialError, IlcError, RunDirError
 from ilcframe.recording.reader import read_signal, read_trial
+from ilcframe.rundir import HYDRA_CONFIG, HYDRA_OVERRIDES, LEDGER, LOGS_DIR, RUN_JSON, SUMMARY_JSON, read_ledger
 from ilcframe.signals import TrialRecord
 
 log = logging.getLogger(__name__)
 
-RUN_JSON = "run.json"
-LEDGER = "ledger.jsonl"
-SUMMARY_JSON = "summary.json"
-HYDRA_CONFIG = ".hydra/config.yaml"
-HYDRA_OVERRIDES = ".hydra/overrides.yaml"
 _FIXED_COLUMNS = ("status", "wall_s", "fault")
 
 
@@ -186,12 +182,23 @@ def load_run(run_dir: str | Path, *, verify_digests: bool = True, strict: bool =
     if not isinstance(info, dict):
         raise RunDirError(f"{path / RUN_JSON} holds a {type(info).__name__}, expected a JSON object")
     if not (path / LEDGER).is_file():
+        logs = sorted((path / LOGS_DIR).glob("trial_*.mcap"))
+        if logs:
+            raise RunDirError(f"{path / LEDGER} is missing although {len(logs)} trial log(s) exist "
+                              f"({logs[0].name} ...): the record of the committed trials is lost; restore it from a "
+                              "backup")
         raise RunDirError(
             f"run {path} has no {LEDGER}: no trial has finished (status {info.get('status')!r})"
         )
-    problems: list[str] = []
-    unreadable: dict[str, str] = {}
-    ledger = _read_ledger(path / LEDGER, problems, None if strict else unreadable)
+    read = read_ledger(path / LEDGER, tolerant=not strict)
+    problems, unreadable = list(read.problems), dict(read.unreadable)
+    ledger: dict[int, dict[str, Any]] = {}
+    for entry in read.entries:
+        if entry["k"] in ledger:
+            problems.append(f"{path / LEDGER}: trial {entry['k']} appears again; the later entry is used")
+        ledger[entry["k"]] = entry
+    for problem in problems:
+        log.warning("%s", problem)
     summary = _read_json(path / SUMMARY_JSON, required=False, problems=problems)
     if summary is not None and not isinstance(summary, dict):
         problems.append(f"{path / SUMMARY_JSON} holds a JSON {type(summary).__name__}, expected an object; ignored")
@@ -241,81 +248,6 @@ def metrics_frame(ledger: dict[int, dict[str, Any]], where: Path | str = "ledger
 
 def _as_float(x: Any) -> float:
     return math.nan if x is None else float(x)
-
-
-def _read_ledger(path: Path, problems: list[str],
-                 unreadable: dict[str, str] | None = None) -> dict[int, dict[str, Any]]:
-    """The ledger's entries by k. A damaged line raises RunDirError, or, given ``unreadable``, is recorded there
-    (``"line N"`` or ``"trial k"`` -> why) and in ``problems`` and skipped."""
-    try:
-        data = path.read_bytes()
-    except OSError as exc:
-        raise RunDirError(f"cannot read {path}: {exc}") from exc
-    lines = [raw.decode("utf-8", errors="replace") for raw in data.split(b"\n")]
-    numbered = [(i + 1, line) for i, line in enumerate(lines) if line.strip()]
-    ledger: dict[int, dict[str, Any]] = {}
-    for pos, (lineno, line) in enumerate(numbered):
-        try:
-            entry = _ledger_entry(path, lineno, line, pos == len(numbered) - 1, problems, ledger)
-        except RunDirError as exc:
-            if unreadable is None:
-                raise
-            k = _k_of(line)
-            unreadable[f"trial {k}" if k is not None else f"line {lineno}"] = str(exc)
-            problems.append(str(exc))
-            log.warning("%s", exc)
-            continue
-        if entry is None:
-            break
-        ledger[entry["k"]] = entry
-    return ledger
-
-
-def _k_of(line: str) -> int | None:
-    try:
-        k = json.loads(line).get("k")
-    except (json.JSONDecodeError, AttributeError):
-        return None
-    return k if isinstance(k, int) and not isinstance(k, bool) else None
-
-
-def _ledger_entry(path: Path, lineno: int, line: str, last: bool, problems: list[str],
-                  ledger: dict[int, dict[str, Any]]) -> dict[str, Any] | None:
-    """One ledger line checked; None for a torn last line (recorded in ``problems``)."""
-    try:
-        if "\ufffd" in line:
-            raise json.JSONDecodeError("bytes that are not UTF-8", line, line.index("\ufffd"))
-        entry = json.loads(line)
-    except json.JSONDecodeError as exc:
-        if last:
-            message = (
-                f"{path}: ignoring the last line ({lineno}), which does not parse ({exc}): "
-                "a write cut short"
-            )
-            log.warning("%s", message)
-            problems.append(message)
-            return None
-        raise RunDirError(
-            f"{path} line {lineno} is not valid JSON ({exc}); the ledger is damaged"
-        ) from exc
-    k = entry.get("k") if isinstance(entry, dict) else None
-    if isinstance(k, bool) or not isinstance(k, int) or k < 0:
-        raise RunDirError(
-            f"{path} line {lineno}: expected an object with an integer 'k', got {line[:80]!r}"
-        )
-    if entry.get("status") not in ("ok", "failed") or not isinstance(entry.get("metrics"), dict):
-        raise RunDirError(
-            f"{path} line {lineno}: trial {k} needs status 'ok' or 'failed' and a 'metrics' object"
-        )
-    bad = [n for n, v in (entry.get("metrics") or {}).items()
-           if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)))]
-    if bad or not (entry.get("wall_s") is None or isinstance(entry.get("wall_s"), (int, float))):
-        raise RunDirError(f"{path} line {lineno}: trial {k}'s metric(s) {bad or ['wall_s']} are not numbers")
-    if k in ledger:
-        message = f"{path} line {lineno}: trial {k} appears again; the later entry is used"
-        log.warning("%s", message)
-        problems.append(message)
-    return entry
 
 
 def _read_json(path: Path, *, required: bool, problems: list[str] | None = None) -> Any:

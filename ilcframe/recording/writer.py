@@ -1,11 +1,9 @@
 """Writing one trial to one MCAP file, atomically.
 
-Layout and float encoding: :mod:`ilcframe.recording.schemas`. The file is built in memory, then written as
-``<path>.partial``, flushed, fsynced, renamed onto ``<path>`` (``os.replace``, atomic on POSIX) and the
-directory fsynced, so ``<path>`` is either absent or a complete log (DESIGN.md: a crash never costs more than
-the trial in flight). If anything raises before the rename, ``<path>.partial`` is removed and the error
-propagates; only a hard kill between ``open`` and ``os.replace`` can leave a ``.partial`` behind, which the
-trial manager drops on resume. An existing ``<path>`` is replaced (a resumed campaign re-runs trial k).
+Layout and float encoding: :mod:`ilcframe.recording.mcap_schemas`. The file is built in memory, then written with the
+run dir's atomic write (:func:`ilcframe.rundir.atomic.write_bytes_atomic`: a ``*.partial`` temporary, fsynced and
+renamed), so ``<path>`` is either absent or a complete log: a crash never costs more than the trial in flight. Only
+a hard kill can leave a ``*.partial`` behind, which the trial manager sets aside on resume.
 
 Chunks. Each signal's messages are written contiguously and closed into their own chunk(s), so the chunk
 index tells a reader which chunks hold which channel and reading one signal decompresses only its chunks.
@@ -28,7 +26,8 @@ import numpy as np
 from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import LIBRARY_IDENTIFIER, CompressionType, Writer
 
-from ilcframe.recording import schemas as S
+from ilcframe.recording import mcap_schemas as S
+from ilcframe.rundir.atomic import write_bytes_atomic
 from ilcframe.signals import CameraFrame, TrialRecord
 
 _NAME = re.compile(r"^[A-Za-z0-9_][A-Za-z0-9_\-]*$")
@@ -59,7 +58,7 @@ def write_trial(
     buf = io.BytesIO()
     write_trial_stream(buf, record, k, meta, time_offset_ns=time_offset_ns)
     data = buf.getvalue()
-    _atomic_write(path, data)
+    write_bytes_atomic(path, data)
     return hashlib.sha256(data).hexdigest()
 
 
@@ -133,32 +132,6 @@ def write_trial_stream(
     ch = writer.register_channel(S.TOPIC_SUMMARY, MessageEncoding.JSON, ids[S.SCHEMA_SUMMARY])
     writer.add_message(ch, end, S.dumps(summary).encode(), end, 0)
     writer.finish()
-
-
-def _atomic_write(path: Path, data: bytes) -> None:
-    partial = path.with_name(path.name + ".partial")
-    try:
-        with open(partial, "wb") as f:
-            f.write(data)
-            f.flush()
-            os.fsync(f.fileno())
-        os.replace(partial, path)
-    except BaseException:
-        partial.unlink(missing_ok=True)
-        raise
-    _fsync_dir(path.parent)
-
-
-def _fsync_dir(directory: Path) -> None:
-    # Makes the rename itself durable; a no-op where directories cannot be opened (e.g. Windows).
-    try:
-        fd = os.open(directory, os.O_RDONLY)
-    except OSError:
-        return
-    try:
-        os.fsync(fd)
-    finally:
-        os.close(fd)
 
 
 def _as_float_array(name: str, arr: Any, n: int) -> np.ndarray:

@@ -10,9 +10,13 @@ Per trial k (the order is what makes a SIGKILL at any moment recoverable):
     6. memory/last = k; summary.json, convergence.png, run.json refreshed
 
 A resume trusts the ledger: the newest complete line is the last committed trial; anything newer (a torn line, a
-memory dir or log of a trial whose line never landed, a *.partial) is discarded and that trial is rerun. Because the
-learner is a pure function of (memory, record) and a trial's randomness depends only on (seed, k), the rerun gives
-the same numbers, and a killed-and-resumed campaign ends bit-identical to an uninterrupted one.
+memory dir or log of a trial whose line never landed, a *.partial) is set aside, moved into ``uncommitted/<time>/``
+(never deleted: :mod:`ilcframe.rundir.uncommitted`), and that trial is rerun. Because the learner is a pure function
+of (memory, record) and a trial's randomness depends only on (seed, k), the rerun gives the same numbers, and a
+killed-and-resumed campaign ends bit-identical to an uninterrupted one. Start has its own commit point, run.json
+written last: a start killed before it is begun again (its leftovers set aside) by the same command. The tests kill
+the process at each of these steps (:mod:`ilcframe.rundir.crashpoints`). The commands hold the run dir's lock
+(:mod:`ilcframe.rundir.lock`) throughout, so two processes never work in one run dir.
 
 Stop rules: n_trials reached (status ``done``); primary metric <= campaign.tol (``converged``); a failed trial under
 fault_policy=stop (``stopped``); divergence — a non-finite metric or memory, or the primary metric above
@@ -39,15 +43,29 @@ from typing import Any
 import numpy as np
 from omegaconf import DictConfig, OmegaConf
 
+from ilcframe import rundir
 from ilcframe.config.campaign import CampaignConfig
 from ilcframe.errors import ConfigError, ContractError, DivergenceError, PlantError, RunDirError
 from ilcframe.experiment import Experiment, build_experiment, typed_section
-from ilcframe.runner import ledger as ledger_mod
-from ilcframe.runner import outputs, rundir
-from ilcframe.runner.memory import MemoryStore, step_name
+from ilcframe.rundir import (
+    MemoryStore,
+    append_entry,
+    crashpoints,
+    log_name,
+    log_trial,
+    read_ledger,
+    repair_ledger,
+    step_name,
+)
+from ilcframe.rundir.crashpoints import crash_point
+from ilcframe.runner import outputs
 from ilcframe.runner.seeding import trial_rng
 
 log = logging.getLogger(__name__)
+
+
+#: the exit status of ``python -m ilcframe`` (and of a sweep job) for each way a campaign ends
+EXIT_CODES = {"done": 0, "converged": 0, "diverged": 1, "failed": 2, "stopped": 3}
 
 
 @dataclass
@@ -68,8 +86,8 @@ class TrialManager:
         self.campaign: CampaignConfig = typed_section(self.cfg.get("campaign"), CampaignConfig, "campaign")
         self.experiment = experiment
         self.memory = MemoryStore(self.run_dir)
-        self.ledger_path = self.run_dir / "ledger.jsonl"
-        self.logs = self.run_dir / "logs"
+        self.ledger_path = self.run_dir / rundir.LEDGER
+        self.logs = self.run_dir / rundir.LOGS_DIR
 
     # ---------------------------------------------------------------- creation
     @classmethod
@@ -86,36 +104,53 @@ class TrialManager:
         experiment = _campaign_experiment(container)
         run_dir.mkdir(parents=True, exist_ok=True)
         self = cls(run_dir, container, experiment)
+        crashpoints.set_trial(0)  # start: the write:<name>@0 points
+        # a start killed before its run.json (its commit point) left these; they are set aside, and start begins anew
+        leftovers = [run_dir / n for n in (rundir.RUN_CONFIG, rundir.LEDGER, rundir.MEMORY_DIR, rundir.LOGS_DIR)]
+        rundir.set_aside(run_dir, leftovers, "left by a start that did not finish")
         self.logs.mkdir(exist_ok=True)
         rundir.save_config(run_dir, container)
+        crash_point("start.config_saved")
         self.memory.save(0, experiment.learner.initial())
         self.memory.set_last(0)
+        crash_point("start.memory_saved")
         info = rundir.new_run_info(experiment.name, self.campaign.seed, rundir.config_hash(container))
-        info["n_trials"] = self.campaign.n_trials
-        rundir.write_run_json(run_dir, info)
+        info.update(n_trials=self.campaign.n_trials, primary_metric=experiment.primary_metric)
+        rundir.write_run_json(run_dir, info)  # the commit point of start
         return self
 
     @classmethod
     def open(cls, run_dir: str | Path, container: dict[str, Any]) -> TrialManager:
-        """Open an existing run with an (already checked) config; repairs what a crash left behind."""
+        """Open an existing run with an (already checked) config; repairs what a crash left behind.
+
+        Everything is checked before anything is changed: run.json, the ledger, and the memory after the last
+        committed trial must read. What lies beyond the ledger's last line is the trial that was in flight (its
+        log, its memory step, temporaries): it is set aside (``uncommitted/``). More than that one trial beyond it
+        means the ledger lost committed trials: refused, naming what is there."""
         run_dir = Path(run_dir)
         experiment = _campaign_experiment(container)
         self = cls(run_dir, container, experiment)
-        state = ledger_mod.read_ledger(self.ledger_path)
-        ledger_mod.repair_ledger(self.ledger_path, state)
-        k_done = state.entries[-1]["k"] if state.entries else 0
-        for p in self.memory.discard_after(k_done):
-            log.info("discarded %s (written by a trial that did not commit)", p)
-        for p in list(self.logs.glob("*.partial")) + [
-            p for p in self.logs.glob("trial_*.mcap") if int(p.stem.split("_")[1]) > k_done
-        ]:
-            p.unlink()
-            log.info("discarded %s (trial %d was not committed)", p.name, k_done + 1)
+        info = rundir.read_run_json(run_dir)
+        ledger = read_ledger(self.ledger_path)
+        k_done = ledger.k_done
+        if not self.memory.root.is_dir():
+            raise RunDirError(f"{self.memory.root} is missing: the run's learned memory is gone, and the campaign "
+                              f"cannot continue after trial {k_done} without it; restore the directory from a backup")
+        steps = self.memory.uncommitted(k_done)
+        logs = [p for p in self.logs.glob("*") if p.name.endswith(rundir.PARTIAL_SUFFIX)
+                or (log_trial(p) or 0) > k_done]
+        _check_nothing_committed_beyond(run_dir, ledger, steps, logs)
+        self.memory.load(k_done)  # RunDirError naming the step if it is missing or damaged
+        for problem in ledger.problems:
+            log.warning("%s", problem)
+        if ledger.torn:
+            rundir.keep_copy(run_dir, self.ledger_path, "its last line was torn by a crash")
+            repair_ledger(self.ledger_path, ledger)
+        rundir.set_aside(run_dir, [*steps, *logs], f"written by trial {k_done + 1}, which did not commit")
         if self.memory.last() != k_done:
             self.memory.set_last(k_done)
         rundir.save_config(run_dir, container)
-        info = rundir.read_run_json(run_dir)
-        info.update(status="running", n_trials=self.campaign.n_trials)
+        info.update(status="running", n_trials=self.campaign.n_trials, primary_metric=experiment.primary_metric)
         info.pop("diverged", None)
         info.pop("plant_error", None)
         rundir.record_code(info)
@@ -124,7 +159,7 @@ class TrialManager:
 
     # ---------------------------------------------------------------- the loop
     def run(self) -> CampaignResult:
-        entries = ledger_mod.read_ledger(self.ledger_path).entries
+        entries = read_ledger(self.ledger_path).entries
         k_done = entries[-1]["k"] if entries else 0
         memory = self.memory.load(k_done)
         exp, camp = self.experiment, self.campaign
@@ -139,6 +174,7 @@ class TrialManager:
         try:
             for k in range(k_done + 1, camp.n_trials + 1):
                 t0 = time.perf_counter()
+                crashpoints.set_trial(k)
                 try:
                     record = exp.run_trial(memory, k, trial_rng(camp.seed, k))
                     check_record(exp, record, k)
@@ -147,8 +183,9 @@ class TrialManager:
                     break
                 except DivergenceError as e:  # the trial's own simulation blew up (e.g. unstable gains)
                     return self._diverged(k, None, str(e), entries)
-                log_rel = f"logs/trial_{step_name(k)}.mcap"
+                log_rel = log_name(k)
                 digest = self._write_log(record, k, log_rel)
+                crash_point("trial.log_written", k)
                 value = record.metrics.get(primary, math.nan)
                 if record.status == "ok":
                     bad = _divergence(record.metrics, value, ref, camp.divergence_factor)
@@ -162,18 +199,22 @@ class TrialManager:
                 else:
                     new_memory = memory
                 self.memory.save(k, new_memory)
+                crash_point("trial.memory_saved", k)
                 entry = {
                     "k": k, "status": record.status, "metrics": record.metrics, "log": log_rel,
-                    "log_sha256": digest, "memory": f"memory/{step_name(k)}",
+                    "log_sha256": digest, "memory": f"{rundir.MEMORY_DIR}/{step_name(k)}",
                     "wall_s": round(time.perf_counter() - t0, 4), "fault": record.info.get("fault"),
                 }
-                ledger_mod.append_entry(self.ledger_path, entry)
+                append_entry(self.ledger_path, entry)
+                crash_point("trial.ledger_appended", k)
                 self.memory.set_last(k)
+                crash_point("trial.last_set", k)
                 entries.append(entry)
                 memory = new_memory
                 if record.status == "ok" and ref is None:
                     ref = value
                 self._refresh(entries, "running")
+                crash_point("trial.outputs_written", k)
                 _tick(bar, primary, value, record.status)
                 if record.status != "ok":
                     log.warning("trial %d failed: %s", k, record.info.get("fault", "no reason given"))
@@ -215,7 +256,7 @@ class TrialManager:
         rundir.write_run_json(self.run_dir, info)
 
     def _n_committed(self) -> int:
-        return len(ledger_mod.read_ledger(self.ledger_path).entries)
+        return len(read_ledger(self.ledger_path).entries)
 
     def _plant_stopped(self, k: int, e: PlantError) -> tuple[str, str]:
         """A plant that refused or was lost: trial k is not committed (nothing of it was written); resume reruns it."""
@@ -229,6 +270,21 @@ class TrialManager:
         self._refresh(entries, "diverged")
         self._set_status("diverged", diverged={"k": k, "reason": why, "metrics": record.metrics if record else {}})
         raise DivergenceError(msg)
+
+
+def _check_nothing_committed_beyond(run_dir: Path, ledger, steps: list[Path], logs: list[Path]) -> None:
+    """A crash leaves at most the trial after the ledger's last one uncommitted; memory steps or logs of later
+    trials mean the ledger lost lines of committed trials (deleted, or restored from an older copy)."""
+    k_done = ledger.k_done
+    beyond = sorted({int(p.name) for p in steps if p.name.isdigit()} | {log_trial(p) or 0 for p in logs})
+    lost = [k for k in beyond if k > k_done + 1]
+    if not lost:
+        return
+    where = "is missing" if not (run_dir / rundir.LEDGER).exists() else f"ends at trial {k_done}"
+    raise RunDirError(
+        f"{run_dir / rundir.LEDGER} {where}, but memory steps or logs of trials {beyond[0]}..{beyond[-1]} exist: "
+        "those trials were committed and their ledger lines are lost. Nothing was changed; restore ledger.jsonl "
+        "from a backup to resume")
 
 
 def _campaign_experiment(container: dict[str, Any]) -> Experiment:

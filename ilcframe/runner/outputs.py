@@ -8,13 +8,13 @@ from typing import Any
 
 import numpy as np
 
-from ilcframe.runner.atomic import write_bytes_atomic, write_json_atomic
+from ilcframe.rundir import CONVERGENCE_PNG, SUMMARY_JSON, write_bytes_atomic, write_json_atomic
 
 
 def write_summary(run_dir: Path, experiment: str, status: str, metrics: dict[str, str],
                   entries: list[dict[str, Any]]) -> None:
     trials = [{"k": e["k"], "status": e["status"], **e["metrics"]} for e in entries]
-    write_json_atomic(run_dir / "summary.json", {
+    write_json_atomic(run_dir / SUMMARY_JSON, {
         "experiment": experiment,
         "status": status,
         "n_trials": len(entries),
@@ -57,4 +57,4 @@ def write_convergence_png(run_dir: Path, experiment: str, metrics: dict[str, str
     buf = io.BytesIO()
     fig.savefig(buf, format="png", dpi=110)
     plt.close(fig)
-    write_bytes_atomic(run_dir / "convergence.png", buf.getvalue())
+    write_bytes_atomic(run_dir / CONVERGENCE_PNG, buf.getvalue())

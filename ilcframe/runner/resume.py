@@ -20,14 +20,14 @@ from typing import Any
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from ilcframe import rundir
 from ilcframe.config.campaign import RESUMABLE_KEYS
 from ilcframe.errors import ResumeMismatchError, RunDirError
-from ilcframe.runner import rundir
 
 log = logging.getLogger(__name__)
 
 
-def parse_overrides(overrides: list[str]) -> list[str]:
+def plain_overrides(overrides: list[str]) -> list[str]:
     out = []
     for o in overrides:
         if o.startswith(("+", "~")) or "=" not in o:
@@ -42,6 +42,10 @@ def resume_config(run_dir: str | Path, overrides: list[str]) -> dict[str, Any]:
     run_dir = Path(run_dir)
     if not run_dir.is_dir():
         raise RunDirError(f"resume: {run_dir} is not a directory")
+    if not (run_dir / rundir.RUN_JSON).exists() and (run_dir / rundir.RUN_CONFIG).exists():
+        raise RunDirError(f"resume: {run_dir} holds a run whose start was interrupted (no {rundir.RUN_JSON}): run the "
+                          f"command that started it again with hydra.run.dir={run_dir}; it starts the run anew and "
+                          "sets the leftovers aside")
     if not (run_dir / rundir.RUN_JSON).exists() or not (run_dir / rundir.RUN_CONFIG).exists():
         raise RunDirError(f"resume: {run_dir} is not an ilcframe run (no {rundir.RUN_JSON} / {rundir.RUN_CONFIG})")
     saved = rundir.load_config(run_dir)
@@ -52,14 +56,13 @@ def resume_config(run_dir: str | Path, overrides: list[str]) -> dict[str, Any]:
             "by hand. Restore it, or start a new run."
         )
     try:
-        merged = OmegaConf.merge(OmegaConf.create(saved), OmegaConf.from_dotlist(parse_overrides(overrides)))
+        merged = OmegaConf.merge(OmegaConf.create(saved), OmegaConf.from_dotlist(plain_overrides(overrides)))
         new = OmegaConf.to_container(merged, resolve=True)
     except OmegaConfBaseException as e:
         raise ResumeMismatchError(f"resume: cannot apply the overrides {overrides}: {str(e).splitlines()[0]}") from None
-    old_id, new_id = rundir.experiment_identity(saved), rundir.experiment_identity(new)
-    changed = sorted(k for k in set(old_id) | set(new_id) if old_id.get(k, "<absent>") != new_id.get(k, "<absent>"))
+    changed = rundir.identity_changes(saved, new)
     if changed:
-        lines = [f"  {k}: {old_id.get(k, '<absent>')!r} -> {new_id.get(k, '<absent>')!r}" for k in changed]
+        lines = [f"  {change}" for change in changed]
         raise ResumeMismatchError(
             "resume refused: these overrides would change the experiment the stored memory was learned on:\n"
             + "\n".join(lines)

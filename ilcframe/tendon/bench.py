@@ -140,16 +140,27 @@ def run_label(run_dir: Path) -> str:
     return str((load_run(run_dir).config or {}).get("controller", {}).get("name", parent))
 
 
+def _status(run_json: Path) -> str | None:
+    """run.json's status, None for a file that does not read as a JSON object (a run being written, damaged)."""
+    import json
+
+    try:
+        info = json.loads(run_json.read_text())
+    except (OSError, ValueError):
+        return None
+    return info.get("status") if isinstance(info, dict) else None
+
+
 def newest_runs(run_root: str | Path) -> dict[str, Path]:
     """The newest complete run of every experiment under ``run_root`` (the bench's layout)."""
-    import json
+    from ilcframe import rundir
 
     out: dict[str, Path] = {}
     for exp_dir in sorted(p for p in Path(run_root).glob("tendon_tap*") if p.is_dir()):
         done = [
             p.parent
-            for p in sorted(exp_dir.glob("*/run.json"))
-            if json.loads(p.read_text()).get("status") in ("done", "converged")
+            for p in sorted(exp_dir.glob(f"*/{rundir.RUN_JSON}"))
+            if _status(p) in ("done", "converged")
         ]
         if done:
             out[exp_dir.name.removeprefix("tendon_tap_")] = done[-1]

@@ -27,7 +27,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from ilcframe.config.sections import named_choice
+from ilcframe.config.sections import named_choice, ranged
 from ilcframe.errors import ConfigError
 from ilcframe.experiment import check, typed_section
 from ilcframe.tendon.common import CostConfig, TapTask, make_cost
@@ -66,7 +66,7 @@ def settings_from(cfg: Any, cls: type, **fixed: Any) -> Any:
 class IlqgTapConfig(CostConfig):
     name: str = "ilqg"
     max_iter: int = 200
-    tol_rel: float = 1e-7
+    tol_rel: float = ranged(1e-7, ge=0)
     #: Armijo ratio of the line search (our reading of the paper's undefined iLQG "learning rate 0.1")
     accept_ratio: float = 0.1
     #: execute the time-varying feedback K (false: the open-loop nominal U)
@@ -121,8 +121,8 @@ class MppiTapConfig(CostConfig, MppiSettings):
     built) and the warm-up from the known start state."""
 
     name: str = "mppi"
-    warmup_iterations: int = 100
-    warmup_seed: int = 0
+    warmup_iterations: int = ranged(100, ge=0)
+    warmup_seed: int = ranged(0, ge=0)
 
 
 class MppiTap:
@@ -169,8 +169,8 @@ class FbsdeTapConfig(CostConfig):
     batch_size: int = 128
     grad_weight: float = 1.0
     terminal_weight: float = 1.0
-    seed: int = 0
-    torch_threads: int = 1
+    seed: int = ranged(0, ge=0)
+    torch_threads: int = ranged(1, ge=1)
     dtype: str = "float64"
     #: directory for trained networks (keyed by a hash of finger, task and these settings); null: no cache
     cache_dir: str | None = None

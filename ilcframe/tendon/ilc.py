@@ -1,4 +1,4 @@
-"""Experiment ``tendon_tap_ilc``: learning the tap across trials under a moment-arm mismatch (SPEC §3, issue 8).
+"""Experiment ``tendon_tap_ilc``: learning the tap across trials under a moment-arm mismatch (SPEC §3).
 
 The controller plans with the nominal finger (``finger``); the plant's moment arms are ``plant.moment_arm_scale``
 times larger (default 1.2: a 20 % error in every arm). iLQG's nominal (Xbar, Ubar) and gains K are computed once on

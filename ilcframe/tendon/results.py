@@ -22,7 +22,7 @@ from ilcframe.tendon.params import JOINTS
 
 #: run times reported in the paper (Section IV), s
 PAPER_WALL_S = {"ilqg": 6261.536317, "mppi": 7923.996634, "fbsde": 8040.74667883}
-#: the issue's wall-time targets for 128 trials on 2 cores (FBSDE: its 10,000 training iterations), s
+#: the wall-time targets for 128 trials on 2 cores (FBSDE: its 10,000 training iterations), s
 TARGET_WALL_S = {"ilqg": 60.0, "mppi": 120.0, "fbsde": 600.0}
 #: the paper's Table I, verbatim
 PAPER_TABLE = {
@@ -102,45 +102,49 @@ def results_table(
     return pd.DataFrame(rows).set_index("controller")
 
 
+#: the comparisons a claim can make of its controller's number (``value``) with the best of the others'
+CLAIM_RELATIONS = {"<": lambda value, threshold: value < threshold, ">": lambda value, threshold: value > threshold}
+
+
+def claim_row(claim: str, subject: str, numbers: Mapping[str, float], relation: str, unit: str) -> dict:
+    """One checked claim: ``subject``'s number ``value`` against ``threshold``, the lowest (relation ``<``) or the
+    highest (``>``) of the other controllers' numbers. ``holds`` is that strict comparison: a tie, or a NaN on
+    either side, does not hold."""
+    value = float(numbers[subject])
+    others = [float(v) for n, v in numbers.items() if n != subject]
+    threshold = (min if relation == "<" else max)(others) if others else float("nan")
+    return {
+        "claim": claim,
+        "holds": bool(CLAIM_RELATIONS[relation](value, threshold)),
+        "subject": subject,
+        "value": value,
+        "relation": relation,
+        "threshold": threshold,
+        "unit": unit,
+        "measured": "; ".join(f"{n}: {float(v):.3g} {unit}" for n, v in numbers.items()),
+    }
+
+
 def paper_claims(table: pd.DataFrame, settling: Mapping[str, float] | None = None) -> pd.DataFrame:
-    """The paper's claims (SPEC §3 "Reported results") checked on :func:`results_table` rows ilqg, mppi, fbsde."""
+    """The paper's claims (SPEC §3 "Reported results") checked on :func:`results_table` rows ilqg, mppi, fbsde.
+
+    One row per claim (:func:`claim_row`): ``claim``, ``holds``, the claim's ``subject`` controller, its ``value``,
+    the ``relation`` it must have to ``threshold`` (the best of the other two), ``unit``, and every controller's
+    number (``measured``). Claims need all three controllers; the settling-time claim also needs ``settling``
+    (:func:`settling_time`) for all three. No rows (and no columns) when a controller is missing."""
     need = [n for n in ("ilqg", "mppi", "fbsde") if n in table.index]
     rows = []
     if len(need) == 3:
         var = table.loc[need, [f"{j}_variance_rad2" for j in JOINT_KEYS]].sum(axis=1)
-        rows.append(
-            {
-                "claim": "FBSDE has the lowest terminal variance",
-                "holds": bool(var.idxmin() == "fbsde"),
-                "measured": "; ".join(f"{n}: {v:.3g} rad^2" for n, v in var.items()),
-            }
-        )
+        rows.append(claim_row("FBSDE has the lowest terminal variance", "fbsde", var.to_dict(), "<", "rad^2"))
         dip = table.loc[need, "dip_mean_abs_error_rad"]
-        rows.append(
-            {
-                "claim": "iLQG is worst on the DIP joint",
-                "holds": bool(dip.idxmax() == "ilqg"),
-                "measured": "; ".join(f"{n}: {v:.3g} rad" for n, v in dip.items()),
-            }
-        )
-        if settling:
-            st = {n: settling[n] for n in need if n in settling}
-            fastest = min(st, key=st.get) if st else None
-            rows.append(
-                {
-                    "claim": "MPPI converges fastest",
-                    "holds": fastest == "mppi",
-                    "measured": "; ".join(f"{n}: settles at {v:.2f} s" for n, v in st.items()),
-                }
-            )
+        rows.append(claim_row("iLQG is worst on the DIP joint", "ilqg", dip.to_dict(), ">", "rad"))
+        if settling and all(n in settling for n in need):
+            st = {n: float(settling[n]) for n in need}
+            rows.append(claim_row("MPPI converges fastest", "mppi", st, "<", "s (settling time)"))
         rms = table.loc[need, "rms_joint_error_rad_mean"]
-        rows.append(
-            {
-                "claim": "MPPI converges fastest (lowest RMS distance to the target)",
-                "holds": bool(rms.idxmin() == "mppi"),
-                "measured": "; ".join(f"{n}: {v:.3g} rad" for n, v in rms.items()),
-            }
-        )
+        rows.append(claim_row("MPPI converges fastest (lowest RMS distance to the target)", "mppi", rms.to_dict(),
+                              "<", "rad"))
     return pd.DataFrame(rows)
 
 

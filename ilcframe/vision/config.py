@@ -17,7 +17,7 @@ from typing import Any
 
 from omegaconf import DictConfig, OmegaConf
 
-from ilcframe.config.sections import check, typed_section
+from ilcframe.config.sections import check, ranged, typed_section
 from ilcframe.errors import ConfigError
 
 LOST_POLICIES = ("hold_last", "interpolate", "raise")
@@ -132,7 +132,7 @@ class CalibrationConfig:
     n_views: int = 16
     pattern: list[int] = field(default_factory=lambda: [9, 6])
     square_m: float = 0.025
-    seed: int = 20240611
+    seed: int = ranged(20240611, ge=0)
     plate_pose_source: str = "reference_view"
     reference_origin_m: list[float] = field(default_factory=lambda: [-0.12, 0.0])
     # the plate frame named in the reference view: the board's inner corner nearest this image corner is at
@@ -158,7 +158,8 @@ class CalibrationConfig:
             f"got {self.pattern}",
             "[cols, rows] inner corners, both >= 3 and different",
         )
-        check(self.square_m > 0 and self.reference_square_m > 0, "calibration.square_m", "must be > 0")
+        check(self.square_m > 0, "calibration.square_m", "must be > 0")
+        check(self.reference_square_m > 0, "calibration.reference_square_m", "must be > 0")
         check(
             self.plate_pose_source in PLATE_POSE_SOURCES,
             "calibration.plate_pose_source",
@@ -256,7 +257,7 @@ class CameraConfig:
     frame_rate_hz: float = 100.0
     exposure_s: float = 0.003
     latency_s: float = 0.012  # from mid-exposure to the measurement being available
-    seed: int = 7  # fixed-pattern parts (static background noise); frame noise comes from the trial rng
+    seed: int = ranged(7, ge=0)  # fixed-pattern parts (static background noise); frame noise comes from the trial rng
     intrinsics: IntrinsicsConfig = field(default_factory=IntrinsicsConfig)
     pose: PoseConfig = field(default_factory=PoseConfig)
     render: RenderConfig = field(default_factory=RenderConfig)

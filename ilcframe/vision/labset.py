@@ -113,7 +113,7 @@ class LabSet:
         return dataclasses.replace(self, name=f"{self.name.rsplit('_', 1)[0]}_{appearance}", appearance=appearance)
 
 
-#: the foreign cameras of issue 15: parameters deliberately unlike the default camera's
+#: the foreign cameras: parameters deliberately unlike the default camera's
 FOREIGN_SETS = {
     s.name: s
     for base in (

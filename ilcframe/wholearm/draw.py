@@ -21,6 +21,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Circle, Polygon
 
+from ilcframe.wholearm.mechanics.layout import FINGERS
 from ilcframe.wholearm.mechanics.scene import Scene
 
 FINGER_COLOURS = ("tab:blue", "tab:orange")
@@ -34,14 +35,14 @@ def draw_scene(
     force_scale: float = 0.01,
     normal_length: float = 0.015,
     marker_radius: float = 0.005,
-    modes: Sequence[str] | None = None,
+    modes: Sequence[object] | None = None,
     title: str | None = None,
 ) -> Axes:
     """Draw ``scene`` on ``ax``; contact points (dots), normals (thin lines), forces (arrows). Returns ``ax``."""
     for name, poly in zip(scene.environment_names, scene.environment):
         ax.add_patch(Polygon(poly, closed=True, fc="0.75", ec="0.35", lw=1.0, label=name))
     for f, poly in enumerate(scene.fingers):
-        label = ("left", "right")[f] + (f" ({modes[f]})" if modes else "")
+        label = FINGERS[f] + (f" ({modes[f]})" if modes else "")
         ax.add_patch(Polygon(poly, closed=True, fc=FINGER_COLOURS[f], ec="k", lw=0.8, alpha=0.55, label=label))
         ax.plot(*scene.joints[f], "o", color="k", ms=4)
     ax.add_patch(Polygon(scene.object, closed=True, fc="tab:green", ec="k", lw=1.0, alpha=0.45, label="object"))

@@ -56,11 +56,11 @@ def run(cfg: DictConfig) -> Path:
             log.info("figure %s", p)
     s = bundle.info["search"]
     log.info(
-        "%s: %d subgoals generated (%d on the path), %d control-mode switches at %s s, planning %.2f s",
+        "%s: %d subgoals generated (%d on the path), %d control-mode swaps at %s s, planning %.2f s",
         task.name,
         s["subgoals"],
         len(bundle.info["subgoals"]),
-        bundle.info["n_switches"],
+        bundle.info["n_swaps"],
         [round(float(t), 2) for t in bundle.plan.switch_times],
         bundle.info["planning_time_s"],
     )

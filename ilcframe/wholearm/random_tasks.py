@@ -1,4 +1,4 @@
-"""A seeded generator of planner tasks on objects that are not the paper's hexagons (issue 16, item 4).
+"""A seeded generator of planner tasks on objects that are not the paper's hexagons.
 
 Objects: convex polygons of 4-8 vertices (the convex hull of points drawn on a perturbed circle; redrawn until
 the hull keeps every point and no interior angle exceeds 165 deg), scaled to 80-120 mm across (the largest
@@ -139,7 +139,7 @@ def tilt_task(rng: np.random.Generator, obj_section: dict[str, Any], name: str) 
         rig=TILT_RIG,
         object=obj_section["name"],
         initial=GraspConfig(rest_edge=e, x_m=0.0),
-        goal=GoalConfig(rest_edge=e, x_m=0.0, tilt_deg=round(tilt, 3), min_mode_switches=1),
+        goal=GoalConfig(rest_edge=e, x_m=0.0, tilt_deg=round(tilt, 3), min_swaps=1),
     )
 
 
@@ -161,7 +161,7 @@ def roll_task(rng: np.random.Generator, obj_section: dict[str, Any], name: str) 
         rig=ROLL_RIG,
         object=obj_section["name"],
         initial=GraspConfig(rest_edge=e, x_m=round(x0, 6)),
-        goal=GoalConfig(rest_edge=prev, x_m=round(xg, 6), tilt_deg=0.0, min_mode_switches=1),
+        goal=GoalConfig(rest_edge=prev, x_m=round(xg, 6), tilt_deg=0.0, min_swaps=1),
     )
 
 

@@ -21,7 +21,7 @@ def test_finger_campaign_end_to_end(tmp_path):
     s = json.loads((run / "summary.json").read_text())
     assert s["experiment"] == "finger" and s["n_trials"] >= 10
     first, last = s["trials"][0]["rms_joint_error_rad"], s["trials"][-1]["rms_joint_error_rad"]
-    assert last <= 0.10 * first  # issue 2's acceptance criterion (measured ~4 %)
+    assert last <= 0.10 * first  # the finger campaign's target, trial 10 <= 10 % of trial 1 (measured ~4 %)
     assert (run / "convergence.png").stat().st_size > 10_000
 
 
@@ -57,6 +57,7 @@ def test_unknown_config_options_list_the_available_ones_and_exit_2(tmp_path, arg
     assert not (tmp_path / "r").exists()
 
 
+@pytest.mark.slow
 def test_resume_errors_are_clear(tmp_path):
     p = run_cli([f"resume={tmp_path / 'missing'}"], cwd=ROOT)
     assert p.returncode == 2 and "not a directory" in p.stderr
@@ -72,6 +73,7 @@ def test_resume_errors_are_clear(tmp_path):
     assert p.returncode == 0 and "rms_joint_error_rad" in p.stdout and len(p.stdout.splitlines()) >= 5
 
 
+@pytest.mark.slow
 def test_joblib_sweep_runs_one_resumable_run_dir_per_job(tmp_path):
     sweep = tmp_path / "sweep"
     p = run_cli(["-m", "experiment=finger", "learner.kLP=0.5,1.0", "hydra/launcher=joblib", f"hydra.sweep.dir={sweep}",

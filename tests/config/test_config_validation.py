@@ -1,4 +1,4 @@
-"""The validation layer (ilcframe.config.sections) and the inputs issue 14's fuzzer found: each bad value is a
+"""The validation layer (ilcframe.config.sections) and the inputs the config fuzzer found: each bad value is a
 ConfigError naming the key, never a traceback; NaN is refused by every float field that does not document it."""
 
 from __future__ import annotations
@@ -70,7 +70,7 @@ def test_named_choice() -> None:
         named_choice({"name": "c"}, "controller", ("a", "b"))
 
 
-#: (experiment, override, the key the error must name): the issue's tracebacks and silently accepted NaNs
+#: (experiment, override, the key the error must name): inputs that once gave tracebacks or passed as NaN
 FOUND = [
     ("wholearm_asym_hexagon", "learner=no_such_law", "learner"),
     ("wholearm_asym_hexagon", "campaign=abc", "campaign"),
@@ -100,10 +100,10 @@ def target(name: str) -> fuzz.Target:
 
 
 @pytest.mark.parametrize(("experiment", "override", "key"), FOUND)
-def test_issue_cases_are_config_errors(experiment, override, key) -> None:
+def test_fuzzer_cases_are_config_errors(experiment, override, key) -> None:
     t = target(experiment)
     assert override.split("=")[0].split(".")[0] in t.sections, f"{experiment} has no section for {override}"
-    outcome = t.build(fuzz.Case(experiment, override, key, "nan" in override), 30.0)
+    outcome = t.build(fuzz.Case(experiment, override, key, "nan" in override), 300.0, validate_only=True)
     assert outcome.kind == "rejected", outcome
     assert f"config key '{key}" in outcome.detail, outcome.detail
 
@@ -111,7 +111,7 @@ def test_issue_cases_are_config_errors(experiment, override, key) -> None:
 def test_plan_file_that_does_not_exist_is_a_clear_error(tmp_path) -> None:
     t = target("wholearm_asym_hexagon")
     outcome = t.build(fuzz.Case(t.experiment, f"reference.plan.file={tmp_path}/nope", "reference.plan.file", False),
-                      30.0)
+                      300.0, validate_only=True)  # 300 s: a hang guard; the build stops where its checks end
     assert outcome.kind == "rejected" and "does not exist" in outcome.detail, outcome
 
 

@@ -72,7 +72,8 @@ def test_ilc_reaches_target_and_update_is_pure(full_cfg):
         mem = nxt
     assert energies[-1] <= 0.2 * energies[0]
     assert all(b < a for a, b in itertools.pairwise(energies))  # monotone on this task
-    assert rec.signals["error"].shape == (401, 5) and rec.info["joints"][:3] == ["thumb.q1", "thumb.q2", "index.q1"]
+    assert rec.signals["error"].shape == (401, 5)
+    assert rec.info["channel_names"]["error"][:3] == ["thumb.q1", "thumb.q2", "index.q1"]
 
 
 def test_trial_is_deterministic(full_cfg):

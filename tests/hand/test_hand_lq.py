@@ -136,7 +136,7 @@ def test_dre_matches_cvxpy_qp(alpha, tf, use_ur):
 
 
 def test_thumb_convergence_times(hand, refs):
-    """SPEC §2 / issue: the thumb converges in <= 0.4 s at alpha = 10 and takes >= 5 s at alpha = 0 (2 % band)."""
+    """SPEC §2: the thumb converges in <= 0.4 s at alpha = 10 and takes >= 5 s at alpha = 0 (2 % band)."""
     t = np.arange(0, 20001) * 0.001
     fast = run_controller(hand, refs, load_controller({"alpha": 10.0}), t, fingers=["thumb"])["thumb"]
     slow = run_controller(hand, refs, load_controller({"alpha": 0.0}), t, fingers=["thumb"])["thumb"]

@@ -108,7 +108,7 @@ def test_pid_simulation_matches_closed_form(hand, refs):
 
 
 def test_table3_within_20_percent(hand, refs):
-    """Issue done-when: E per finger with the printed GA gains within 20 % of Table 3 (measured 0.99 .. 1.15)."""
+    """E per finger with the printed GA gains within 20 % of Table 3 (measured 0.99 .. 1.15)."""
     rows = table3(hand, refs, load_controller({}), output_grid(hand))
     assert [r.finger for r in rows] == list(PAPER_E)
     for r in rows:
@@ -116,7 +116,7 @@ def test_table3_within_20_percent(hand, refs):
         assert r.E_sim == pytest.approx(r.E_exact, rel=1e-4)
     # same geometry and gains: the masses cancel (Table 3), exactly in the closed form; the two simulations (BDF,
     # adaptive steps that differ with the masses) agree to the 1e-4 that each keeps to the closed form (this VM's
-    # CPU gave 1.6e-5 between them on 2026-12-21; session 4's CI machine gave less than 1e-5)
+    # CPU gave 1.6e-5 between them on 2026-12-21; another CI machine gave less than 1e-5)
     exact = {r.finger: r.E_exact for r in rows}
     assert exact["ring"] == pytest.approx(exact["index"], rel=1e-12)
     by = {r.finger: r.E_sim for r in rows}

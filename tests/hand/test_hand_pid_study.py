@@ -29,10 +29,10 @@ from ilcframe.hand.compare import exact_pid_error
 from ilcframe.hand.ga import GAConfig
 from ilcframe.hand.pid import PIDGains
 from ilcframe.hand.tuner_comparison import compare
-from ilcframe.recording.sweep import job_state
 from ilcframe.runner.manager import TrialManager
-from ilcframe.runner.sweep_objective import Objective
-from ilcframe.runner.sweep_storage import open_storage
+from ilcframe.runner.sweep.load import job_state
+from ilcframe.runner.sweep.objective import Objective
+from ilcframe.runner.sweep.storage import open_storage
 
 GAINS = {"kp": [300.0, 120.0, 40.0], "ki": [20.0, 5.0, 1.0], "kd": [60.0, 30.0, 10.0]}
 
@@ -56,6 +56,7 @@ def test_an_unknown_active_finger_is_named():
         build_experiment(compose_config("config", ["experiment=tune_hand_pid", "hand.active=[pinky]"]))
 
 
+@pytest.mark.slow
 def test_the_study_runs_and_tells_each_run_dirs_E(tmp_path):
     sweep = tmp_path / "study"
     proc = subprocess.run(

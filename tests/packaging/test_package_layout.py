@@ -21,7 +21,9 @@ def test_every_package_directory_is_listed():
     for init in (ROOT / "ilcframe").rglob("__init__.py"):
         rel = init.parent.relative_to(ROOT).as_posix()
         found.add(mapped.get(rel, rel.replace("/", ".")))
-    assert found | {"ilcframe.conf"} == listed
+    outside = {name for name, path in PYPROJECT["tool"]["setuptools"]["package-dir"].items()
+               if not path.startswith("ilcframe/")}  # conf/ and analysis/ ship as ilcframe.conf, ilcframe.analysis
+    assert found | outside == listed
 
 
 def test_configs_ship_as_ilcframe_conf_and_are_found():

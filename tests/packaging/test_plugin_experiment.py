@@ -1,4 +1,4 @@
-"""An experiment from another package: tests/plugin_pkg is installed into this venv and run through the CLI.
+"""An experiment from another package: tests/plugin_pkg is installed (beside the venv) and run through the CLI.
 
 The plugin offers ``demo_oscillator`` through the ``ilcframe.experiments`` entry-point group and ships its
 config directory as a package; the user adds it to Hydra's search path. The campaign runs, then resumes with
@@ -8,43 +8,36 @@ more trials, exactly as a built-in experiment does.
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 
-import pytest
-from _support import ROOT, run_cli
-
-PLUGIN = ROOT / "tests" / "plugin_pkg"
-SEARCHPATH = "hydra.searchpath=[pkg://ilcframe_demo_plugin.conf]"
-
-
-@pytest.fixture(scope="module")
-def plugin_installed():
-    pip = [sys.executable, "-m", "pip", "--disable-pip-version-check", "-q"]
-    subprocess.run([*pip, "install", "--no-deps", "--no-build-isolation", str(PLUGIN)], check=True, timeout=300)
-    yield
-    subprocess.run([*pip, "uninstall", "-y", "ilcframe-demo-plugin"], check=False, timeout=120)
+from _support import PLUGIN_SEARCHPATH as SEARCHPATH
+from _support import run_cli
 
 
 def _trials(run):
     return json.loads((run / "summary.json").read_text())["trials"]
 
 
-def test_plugin_experiment_runs_and_resumes_through_the_cli(plugin_installed, tmp_path):
+def test_plugin_experiment_runs_and_resumes_through_the_cli(plugin_env, tmp_path):
     listed = subprocess.run([sys.executable, "-c", "from ilcframe.experiment import experiment_names as n; print(n())"],
-                            capture_output=True, text=True, check=True).stdout
+                            capture_output=True, text=True, check=True, env={**os.environ, **plugin_env}).stdout
     assert "demo_oscillator" in listed and "finger" in listed
 
     run = tmp_path / "run"
     p = run_cli(["experiment=demo_oscillator", SEARCHPATH, "campaign.n_trials=3", f"hydra.run.dir={run}"],
-                cwd=tmp_path)
+                cwd=tmp_path, env=plugin_env)
     assert p.returncode == 0, p.stderr[-2000:]
     first = _trials(run)
     assert [t["k"] for t in first] == [1, 2, 3]
     rms = [t["rms_error_m"] for t in first]
     assert rms[2] < 0.8 * rms[0]  # it learns (12.2 -> 6.8 mm with the shipped gains)
 
-    p = run_cli([f"resume={run}", "campaign.n_trials=5"], cwd=tmp_path)
+    p = run_cli([f"resume={run}", "campaign.n_trials=5"], cwd=tmp_path, env=plugin_env)
+    assert "demo_oscillator" not in subprocess.run(  # the test venv itself never had the plugin
+        [sys.executable, "-c", "from ilcframe.experiment import experiment_names as n; print(n())"],
+        capture_output=True, text=True, check=True).stdout
     assert p.returncode == 0, p.stderr[-2000:]
     trials = _trials(run)
     assert [t["k"] for t in trials] == [1, 2, 3, 4, 5] and trials[:3] == first

@@ -4,6 +4,7 @@ bounded start-up wait and stopped by the test's teardown."""
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 import sys
 import threading
@@ -31,13 +32,16 @@ def wholearm_args() -> list[str]:
 
 
 class RigProcess:
-    """``python -m ilcframe.rig serve`` in a subprocess; ``lines`` collects its stderr as it comes."""
+    """``python -m ilcframe.plant serve`` in a subprocess; ``lines`` collects its stderr as it comes. ``fault``: the
+    server's test hook (``$ILCFRAME_PLANT_FAULT``, e.g. ``"silent@3"``); none unless given."""
 
-    def __init__(self, overrides: list[str], port_file: Path, port: int = 0, extra: tuple[str, ...] = ()):
+    def __init__(self, overrides: list[str], port_file: Path, port: int = 0, extra: tuple[str, ...] = (),
+                 fault: str | None = None):
         port_file.unlink(missing_ok=True)
-        env = {**os.environ, "MPLBACKEND": "Agg"}
+        env = {k: v for k, v in os.environ.items() if k != "ILCFRAME_PLANT_FAULT"}
+        env.update({"MPLBACKEND": "Agg", **({"ILCFRAME_PLANT_FAULT": fault} if fault else {})})
         self.proc = subprocess.Popen(
-            [sys.executable, "-m", "ilcframe.rig", "serve", *overrides, "--port", str(port), "--port-file",
+            [sys.executable, "-m", "ilcframe.plant", "serve", *overrides, "--port", str(port), "--port-file",
              str(port_file), *extra], cwd=ROOT, env=env, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
         self.lines: list[str] = []
         self._reader = threading.Thread(target=self._read, daemon=True)
@@ -62,12 +66,26 @@ class RigProcess:
             time.sleep(0.002)
         return False
 
+    def state(self) -> str:
+        """The process state from /proc (R running, S sleeping, T stopped, ...; "gone" once it has exited)."""
+        try:
+            return Path(f"/proc/{self.proc.pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+        except (OSError, IndexError):
+            return "gone"
+
+    def wait_state(self, state: str, timeout: float) -> bool:
+        deadline = time.monotonic() + timeout
+        while self.state() != state and time.monotonic() < deadline:
+            time.sleep(0.01)
+        return self.state() == state
+
     def kill(self) -> None:
         self.proc.kill()
         self.proc.wait(timeout=10)
 
     def stop(self) -> None:
         if self.proc.poll() is None:
+            self.proc.send_signal(signal.SIGCONT)  # a server its test hook stopped (silent@K) must see SIGTERM
             self.proc.terminate()
             try:
                 self.proc.wait(timeout=10)
@@ -79,8 +97,8 @@ class RigProcess:
 def rig_process(tmp_path):
     made: list[RigProcess] = []
 
-    def start(overrides: list[str], port: int = 0, extra: tuple[str, ...] = ()) -> RigProcess:
-        rig = RigProcess(overrides, tmp_path / f"port{len(made)}", port, extra)
+    def start(overrides: list[str], port: int = 0, extra: tuple[str, ...] = (), fault: str | None = None) -> RigProcess:
+        rig = RigProcess(overrides, tmp_path / f"port{len(made)}", port, extra, fault)
         made.append(rig)
         return rig
 
@@ -91,7 +109,9 @@ def rig_process(tmp_path):
 
 @pytest.fixture
 def rig_thread():
-    """A PlantServer for the composed overrides, serving from a thread of this process."""
+    """A PlantServer for the composed overrides, serving from a thread of this process (keyword arguments go to
+    PlantServer: ``trial_timeout_s``, ``fault`` (the test hook; none unless given: never read from this process's
+    environment) ...)."""
     from ilcframe.config.store import compose_config
     from ilcframe.experiment import build_experiment
     from ilcframe.plant.server import PlantServer
@@ -99,6 +119,7 @@ def rig_thread():
     made = []
 
     def start(overrides: list[str], port: int = 0, **kw) -> PlantServer:
+        kw.setdefault("fault", "")
         server = PlantServer(build_experiment(compose_config("config", overrides)), "127.0.0.1", port, **kw)
         stop = threading.Event()
         thread = threading.Thread(target=server.serve, args=(stop, 20), daemon=True)

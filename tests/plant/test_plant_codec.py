@@ -40,6 +40,11 @@ def _frames(**change):
     (_frames(arrays=[{"name": "x", "dtype": "<f8", "shape": [4]}]), "bad_request", "needs 32 bytes, got 24"),
     (_frames(arrays=[{"name": "x", "dtype": ">f8", "shape": [3]}]), "bad_request", "dtype '>f8'"),
     ([b"{not json", b""], "bad_request", "not JSON"),
+    (_frames(arrays=[{"name": "x", "dtype": "<f8", "shape": "3"}]), "bad_request", "shape (a list of integers)"),
+    (_frames(arrays=[{"name": "x", "dtype": "<f8", "shape": [1.5, 2]}]), "bad_request", "shape (a list of integers)"),
+    (_frames(arrays=["x"]), "bad_request", "needs name, dtype (strings)"),
+    ([_frames()[0].replace(b'"trial"', b'"trial", "t": NaN'), np.zeros(3).tobytes()], "bad_request",
+     "header holds NaN"),
 ])
 def test_malformed_messages_are_named(frames, reason, words):
     with pytest.raises(ProtocolError) as e:

@@ -25,7 +25,7 @@ def run(run_dir, overrides):
 
 
 def test_finger_remote_campaign_equals_in_process(tmp_path, rig_thread):
-    """(The `python -m ilcframe.rig serve` subprocess is exercised by test_plant_faults.)"""
+    """(The `python -m ilcframe.plant serve` subprocess is exercised by test_plant_faults.)"""
     args = [*FINGER, "campaign.n_trials=3", "campaign.seed=4"]
     server = rig_thread(args)
     run(tmp_path / "local", args)

@@ -15,9 +15,8 @@ from _support import compose_config
 from ilcframe import cli
 from ilcframe.errors import IlcError, RunDirError
 from ilcframe.recording import load_run
-from ilcframe.runner.ledger import read_ledger
+from ilcframe.rundir import MemoryStore, read_ledger
 from ilcframe.runner.manager import TrialManager
-from ilcframe.runner.memory import MemoryStore
 from ilcframe.runner.resume import resume_config
 
 N_TRIALS = 3
@@ -71,7 +70,7 @@ def test_ledger_line_damaged_before_the_last_is_refused_not_cut(run) -> None:
 
 
 @pytest.mark.parametrize(("edit", "match"), [
-    (lambda e: {**e, "k": "2"}, "'k' should be an integer"),
+    (lambda e: {**e, "k": "2"}, "'k' should be a trial number"),
     (lambda e: {**e, "k": 7}, "trial 7 follows trial 1"),
     (lambda e: {**e, "status": 3}, "status 3"),
     (lambda e: {**e, "metrics": {"rms_joint_error_rad": "abc"}}, "'metrics' should be an object of numbers"),
@@ -153,9 +152,8 @@ def test_memory_damage_is_named(run) -> None:
 
 def test_resume_over_damaged_memory_is_a_run_dir_error(run) -> None:
     flip(MemoryStore(run).path(N_TRIALS) / "memory.npz", 40)
-    manager = TrialManager.open(run, resume_config(run, [f"campaign.n_trials={N_TRIALS + 1}"]))
-    with pytest.raises(RunDirError, match="sha256"):
-        manager.run()
+    with pytest.raises(RunDirError, match="sha256"):  # checked when the run is opened, before anything changes
+        TrialManager.open(run, resume_config(run, [f"campaign.n_trials={N_TRIALS + 1}"]))
 
 
 # ---------------------------------------------------------------------------------------------- run.json etc.

@@ -70,11 +70,14 @@ def test_failed_rewrite_keeps_the_previous_complete_file(tmp_path, monkeypatch) 
     assert not (tmp_path / "trial_000003.mcap.partial").exists()
 
 
-def test_stale_partial_is_overwritten_and_rewrite_replaces(tmp_path) -> None:
+def test_stale_partial_is_left_alone_and_rewrite_replaces(tmp_path) -> None:
+    """A killed writer's temporary is not this writer's: it is kept (the trial manager sets it aside on resume)."""
     path = tmp_path / "trial_000004.mcap"
-    (tmp_path / "trial_000004.mcap.partial").write_bytes(b"half a file from a killed process")
+    stale = tmp_path / ".trial_000004.mcap.killed.partial"
+    stale.write_bytes(b"half a file from a killed process")
     d1 = write_trial(path, record(1.0), 4, {})
-    assert sorted(os.listdir(tmp_path)) == ["trial_000004.mcap"]
+    assert sorted(os.listdir(tmp_path)) == [stale.name, "trial_000004.mcap"]
+    assert stale.read_bytes() == b"half a file from a killed process"
     d2 = write_trial(path, record(2.0), 4, {})  # a resumed campaign re-runs trial 4
     assert d1 != d2 and hashlib.sha256(path.read_bytes()).hexdigest() == d2
     assert read_trial(path).metrics == {"m": 2.0}

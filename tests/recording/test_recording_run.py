@@ -17,8 +17,8 @@ import pytest
 
 from ilcframe.errors import CorruptTrialError, RunDirError
 from ilcframe.recording.run import TrialNotFoundError, load_run
-from ilcframe.recording.sweep import load_sweep, parse_overrides
 from ilcframe.recording.writer import write_trial
+from ilcframe.runner.sweep.load import load_sweep, override_values
 from ilcframe.signals import TrialRecord
 
 N = 25
@@ -116,8 +116,8 @@ def test_metrics_table_from_the_ledger(run_dir, caplog) -> None:
     assert m["rms_joint_error_rad"].dtype == np.float64
     # the truncated last ledger line is ignored with a warning
     assert 99 not in run.ledger
-    assert any("last line (5)" in p for p in run.problems)
-    assert any("does not parse" in r.getMessage() for r in caplog.records)
+    assert any("torn last line (line 5)" in p for p in run.problems)
+    assert any("torn last line" in r.getMessage() for r in caplog.records)
     assert run.trials_ok() == [1, 3, 4] and run.ks == [1, 2, 3, 4]
     assert run.info["seed"] == 7 and run.summary["n_trials"] == 4
     assert run.config["learner"] == {"kLP": 0.2, "gain": 0.2}  # interpolation resolved
@@ -185,14 +185,14 @@ def test_bad_run_dirs_raise_run_dir_error(tmp_path, run_dir) -> None:
         load_run(tmp_path / "empty")
     ledger = (root / "ledger.jsonl").read_text()
     (root / "ledger.jsonl").unlink()
-    with pytest.raises(RunDirError, match=r"no ledger\.jsonl: no trial has finished"):
+    with pytest.raises(RunDirError, match=r"ledger\.jsonl is missing although 4 trial log\(s\) exist"):
         load_run(root)
     lines = ledger.splitlines()
     (root / "ledger.jsonl").write_text("\n".join([lines[0], "{broken", *lines[1:]]))
-    with pytest.raises(RunDirError, match="line 2 is not valid JSON"):
+    with pytest.raises(RunDirError, match=r"line 2 is damaged \(not JSON"):
         load_run(root)
     (root / "ledger.jsonl").write_text('{"status": "ok"}\n')
-    with pytest.raises(RunDirError, match="line 1: expected an object with an integer 'k'"):
+    with pytest.raises(RunDirError, match="line 1 is damaged: 'k' should be a trial number"):
         load_run(root)
     (root / "run.json").write_text("{not json")
     with pytest.raises(RunDirError, match=r"run\.json is unreadable"):
@@ -216,7 +216,9 @@ def test_duplicate_ledger_entry_uses_the_later_one(run_dir) -> None:
     text = (root / "ledger.jsonl").read_text().splitlines()[:-1]  # drop the truncated tail
     again = json.loads(text[0]) | {"wall_s": 9.0}
     (root / "ledger.jsonl").write_text("\n".join([*text, json.dumps(again)]) + "\n")
-    run = load_run(root)
+    with pytest.raises(RunDirError, match="trial 1 follows trial 4"):  # no crash makes this: strict refuses it
+        load_run(root)
+    run = load_run(root, strict=False)  # a report shows what is there
     assert run.metrics.loc[1, "wall_s"] == 9.0
     assert any("trial 1 appears again" in p for p in run.problems)
 
@@ -269,9 +271,9 @@ def test_sweep_errors(tmp_path) -> None:
 
 
 def test_parse_overrides_uses_hydra_grammar() -> None:
-    got = parse_overrides(["a.b=3", "+c=true", "~d", "l=[1,2]", "db@pkg=mysql", "s='0.5'", "n=null"])
+    got = override_values(["a.b=3", "+c=true", "~d", "l=[1,2]", "db@pkg=mysql", "s='0.5'", "n=null"])
     assert got == {"a.b": 3, "c": True, "d": None, "l": "[1,2]", "db@pkg": "mysql", "s": "0.5", "n": None}
     with pytest.raises(RunDirError, match="cannot parse the overrides"):
-        parse_overrides(["a=[1,"], "job 7")
+        override_values(["a=[1,"], "job 7")
     with pytest.raises(RunDirError, match="job 7: override '=oops' has no key"):
-        parse_overrides(["=oops"], "job 7")
+        override_values(["=oops"], "job 7")

@@ -12,9 +12,9 @@ import numpy as np
 import pytest
 from _support import compose_config
 
+from ilcframe import rundir
 from ilcframe.errors import ContractError, ResumeMismatchError
 from ilcframe.experiment import register_experiment
-from ilcframe.runner import rundir
 from ilcframe.runner.manager import TrialManager
 from ilcframe.runner.resume import resume_config
 from ilcframe.signals import TrialRecord

@@ -11,7 +11,7 @@ import pytest
 from _support import compose_config
 
 from ilcframe.bench.fuzz import experiment_files
-from ilcframe.runner.ledger import read_ledger
+from ilcframe.rundir import read_ledger
 from ilcframe.runner.manager import TrialManager, memory_spec
 
 #: per experiment file: overrides that keep one trial short (the same physics, shorter or smaller)

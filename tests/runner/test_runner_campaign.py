@@ -13,8 +13,8 @@ from _support import compose_config
 from ilcframe.errors import DivergenceError, ResumeMismatchError, RunDirError
 from ilcframe.experiment import register_experiment
 from ilcframe.finger import campaign as finger
+from ilcframe.rundir import MemoryStore
 from ilcframe.runner.manager import TrialManager
-from ilcframe.runner.memory import MemoryStore
 from ilcframe.runner.resume import resume_config
 
 

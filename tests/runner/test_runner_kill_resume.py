@@ -10,7 +10,10 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 from _support import ROOT, assert_runs_identical, kill_and_resume, run_cli
+
+pytestmark = pytest.mark.slow  # end-to-end: the fast tier (-m 'not slow') skips it
 
 N_TRIALS = 8
 ARGS = ["experiment=finger", f"campaign.n_trials={N_TRIALS}", "campaign.progress=false"]

@@ -8,8 +8,7 @@ import numpy as np
 import pytest
 
 from ilcframe.errors import RunDirError
-from ilcframe.runner.ledger import append_entry, read_ledger, repair_ledger
-from ilcframe.runner.memory import MemoryStore
+from ilcframe.rundir import MemoryStore, append_entry, read_ledger, repair_ledger, set_aside
 from ilcframe.runner.seeding import trial_rng
 
 
@@ -43,14 +42,18 @@ def test_memory_round_trip_is_bit_exact_and_tamper_is_detected(tmp_path):
         store.load(3)
 
 
-def test_discard_after_removes_newer_steps_and_temporaries(tmp_path):
+def test_uncommitted_lists_newer_steps_and_temporaries_and_set_aside_moves_them(tmp_path):
     store = MemoryStore(tmp_path)
     for k in range(4):
         store.save(k, {"u": np.full(3, float(k))})
     (tmp_path / "memory" / ".tmp-000004-123").mkdir()
-    store.discard_after(2)
+    assert [p.name for p in store.uncommitted(2)] == [".tmp-000004-123", "000003"]
+    dest = set_aside(tmp_path, store.uncommitted(2), "a test")
     names = sorted(p.name for p in (tmp_path / "memory").iterdir())
     assert names == ["000000", "000001", "000002"]
+    assert dest.parent == tmp_path / "uncommitted"
+    assert sorted(p.name for p in (dest / "memory").iterdir()) == [".tmp-000004-123", "000003"]
+    np.testing.assert_array_equal(MemoryStore(dest).load(3)["u"], np.full(3, 3.0))  # moved whole, still loadable
 
 
 def test_torn_ledger_line_is_ignored_and_repaired(tmp_path):

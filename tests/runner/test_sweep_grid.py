@@ -12,9 +12,10 @@ import sys
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).parent))
+from _support import assert_runs_identical, ledger_entries
 from sweep_toy_cli import SEARCH, toy_cli
 
-from ilcframe.recording import load_sweep
+from ilcframe.runner.sweep import load_sweep
 
 
 def ledger_len(run: Path) -> int:
@@ -66,6 +67,28 @@ def test_rerun_extends_resume_continues_report_lists_and_a_changed_sweep_is_refu
     assert "Traceback" not in p.err
     p = toy_cli(capsys, [f"resume={sweep}", "learner.gain=0.1"])
     assert p.code == 2 and "campaign.n_trials" in p.err
+
+
+def test_a_finger_sweep_extended_from_3_to_5_trials_equals_one_run_5_straight(tmp_path, capsys):
+    # the same 2-job finger sweep twice: run to 3 trials then re-run with 5 (each job extended from its memory after
+    # trial 3), and run to 5 in one go; each job's ledger metrics, MCAP logs (sha256) and every memory step's
+    # arrays are equal bit for bit
+    grid = ["-m", "experiment=finger", "campaign.progress=false", "learner.kLP=0.5,1.0", "hydra/launcher=basic"]
+    extended, straight = tmp_path / "extended", tmp_path / "straight"
+    first_three = {}
+    for sweep, n in ((extended, 3), (extended, 5), (straight, 5)):
+        p = toy_cli(capsys, [*grid, f"hydra.sweep.dir={sweep}", f"campaign.n_trials={n}"])
+        assert p.code == 0, p.err
+        assert [ledger_len(sweep / j) for j in "01"] == [n, n]
+        if n == 3:
+            first_three = {j: ledger_entries(extended / j) for j in "01"}
+    for job in "01":
+        assert ledger_entries(extended / job)[:3] == first_three[job]  # extended, not re-run
+        assert_runs_identical(straight / job, extended / job, 5)
+    # the comparison can tell two runs apart: the jobs' gains differ, and so do their trials 2-5
+    a, b = ledger_entries(straight / "0"), ledger_entries(straight / "1")
+    assert a[0]["metrics"] == b[0]["metrics"] and a[-1]["metrics"] != b[-1]["metrics"]
+    assert a[-1]["log_sha256"] != b[-1]["log_sha256"]
 
 
 def test_a_failing_job_fails_the_sweep_by_name_and_the_others_finish(tmp_path, capsys):

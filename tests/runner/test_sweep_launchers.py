@@ -21,6 +21,8 @@ from _support import ROOT, assert_runs_identical, run_cli
 
 from ilcframe.bench.sweep import SHORT  # the benchmark's short finger task
 
+pytestmark = pytest.mark.slow  # end-to-end: the fast tier (-m 'not slow') skips it
+
 
 def _ledger_len(run: Path) -> int:
     try:
@@ -35,7 +37,6 @@ def _submitted(sweep: Path) -> set[str]:
     return {p.name for p in folder.iterdir() if p.is_dir() and p.name.isdigit()} if folder.is_dir() else set()
 
 
-@pytest.mark.slow
 def test_submitit_local_sweep_and_a_rerun_that_submits_only_the_unfinished_job(tmp_path):
     pytest.importorskip("hydra_plugins.hydra_submitit_launcher")
     sweep = tmp_path / "S"
@@ -57,7 +58,6 @@ def test_submitit_local_sweep_and_a_rerun_that_submits_only_the_unfinished_job(t
     assert json.loads((sweep / "1" / "run.json").read_text())["status"] == "done"
 
 
-@pytest.mark.slow
 def test_sigkill_of_a_joblib_sweep_driver_then_rerun_is_bit_identical(tmp_path):
     n = 3
     args = [*SHORT, "learner.kLP=0.5,1.0", "hydra/launcher=joblib", "hydra.launcher.n_jobs=2",

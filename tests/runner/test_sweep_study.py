@@ -16,12 +16,15 @@ import time
 from pathlib import Path
 
 import optuna
+import pytest
 from optuna.trial import TrialState
 
 sys.path.insert(0, str(Path(__file__).parent))
 from sweep_toy_cli import HERE, SEARCH, toy_cli
 
-from ilcframe.runner.sweep_storage import open_storage
+from ilcframe.runner.sweep.storage import open_storage
+
+pytestmark = pytest.mark.slow  # end-to-end: the fast tier (-m 'not slow') skips it
 
 N_CAMPAIGN = 2
 

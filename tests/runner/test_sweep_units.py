@@ -10,10 +10,10 @@ import numpy as np
 import pytest
 
 from ilcframe.errors import ConfigError
-from ilcframe.recording.sweep import format_jobs, jobs_frame
-from ilcframe.runner.sweep_jobs import consecutive_groups
-from ilcframe.runner.sweep_manifest import Job, write_manifest
-from ilcframe.runner.sweep_objective import Objective
+from ilcframe.runner.sweep.launch import consecutive_groups
+from ilcframe.runner.sweep.load import format_jobs, jobs_frame
+from ilcframe.runner.sweep.manifest import Job, write_manifest
+from ilcframe.runner.sweep.objective import Objective
 
 
 def test_objective_reductions_match_their_definitions():
@@ -54,7 +54,7 @@ def test_tune_finger_composes_into_a_study_of_the_three_learning_parameters():
     from hydra.utils import instantiate
 
     from ilcframe.config.store import compose_config
-    from ilcframe.runner.sweep_study import StudySweeper
+    from ilcframe.runner.sweep.study import StudySweeper
 
     cfg = compose_config("config", ["experiment=tune_finger"], return_hydra_config=True)
     sweeper = cfg.hydra.sweeper
@@ -69,7 +69,7 @@ def test_tune_finger_composes_into_a_study_of_the_three_learning_parameters():
 def test_the_job_table_shortens_a_studys_long_keys_and_floats_only_for_display():
     import pandas as pd
 
-    from ilcframe.recording.sweep import JOB_COLUMNS
+    from ilcframe.runner.sweep.load import JOB_COLUMNS
 
     rows = {str(j): {"overrides": f"controller.gains.index.kp.0={v} controller.gains.index.ki.0={j} experiment=x",
                      "status": "done", "n_done": 1, "n_trials": 1, "metric": "E", "first": 0.5, "last": 0.25,

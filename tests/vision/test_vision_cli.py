@@ -94,7 +94,7 @@ def test_calibrate_then_estimate_from_files(files, tmp_path):
         "f6_broken.png",
     ]
     assert list(rows[0]) == ["frame", "x", "y", "theta", "residual", "valid"]
-    for row, p in zip(rows[:4], POSES):  # issue 7 targets: 0.5 mm, 0.3 deg
+    for row, p in zip(rows[:4], POSES):  # the pose targets (docs/vision.md): 0.5 mm, 0.3 deg
         assert row["valid"] == "1"
         assert np.hypot(float(row["x"]) - p[0], float(row["y"]) - p[1]) < 0.5e-3
         assert abs((float(row["theta"]) - p[2] + np.pi) % (2 * np.pi) - np.pi) < np.deg2rad(0.3)

@@ -1,9 +1,9 @@
-"""Issue 15: cameras unlike the default one, bright and dark markers, through the commands a user types.
+"""Cameras unlike the default one, bright and dark markers, through the commands a user types.
 
 Each set (``ilcframe.vision.labset.FOREIGN_SETS``, reduced here to 12 boards and 24 frames) is rendered to image
 files in a temp dir, calibrated with ``calibrate`` (boards + reference view(s) of a board on the plate), then
 ``estimate`` with the default ``polarity: auto`` (the markers file has no polarity key) and compared with the
-rendering's ground truth *in the plate frame* (no re-alignment). Tolerances: the issue's targets, at least 95 % of
+rendering's ground truth *in the plate frame* (no re-alignment). Tolerances: docs/vision.md's targets, at least 95 % of
 the frames valid, <= 0.3 mm and <= 0.1 deg RMS (measured on the full sets: 0.02-0.05 mm, 0.015-0.025 deg).
 """
 

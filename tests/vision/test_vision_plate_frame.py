@@ -89,7 +89,7 @@ def test_two_placements_of_the_board_pin_the_plate_better_than_one():
 
 
 def test_a_board_lying_upside_down_gives_the_named_frame_not_the_boards():
-    # issue 15: the board's own frame (corner (0, 0), its printing) is turned 180 deg against the plate's; the
+    # the board's own frame (corner (0, 0), its printing) is turned 180 deg against the plate's; the
     # frame named in the image (bottom-left corner at (-0.12, 0), x right, y up) is the plate's all the same
     turn = np.diag([-1.0, -1.0, 1.0])  # 180 deg about the plate normal
     o = np.array([0.12, 0.15, 0.0])  # the board's corner (0, 0), now at the top right

@@ -79,7 +79,7 @@ def _free_fingers(pose, rng):
 
 
 def test_random_poses_match_ground_truth(rig):
-    # issue 7 targets at the default noise: <= 0.5 mm and <= 0.3 deg RMS; here also max <= 1 mm, 0.6 deg, and at
+    # the pose targets at the default noise: <= 0.5 mm and <= 0.3 deg RMS; here also max <= 1 mm, 0.6 deg, and at
     # least 90 % of the frames valid (fingers at random angles that do not cut into the object; blur from a twist)
     renderer, est = rig
     rng = np.random.default_rng(20)

@@ -74,7 +74,7 @@ def test_frames_are_taken_at_the_frame_rate_and_delivered_after_the_latency():
 
 def test_measured_poses_follow_the_moving_object():
     # the object moves at up to 0.15 m/s and 2.5 rad/s; each frame's pose is the mid-exposure pose within 0.5 mm
-    # and 0.3 deg (issue 7 targets), theta continuous through +pi
+    # and 0.3 deg (the pose targets, docs/vision.md), theta continuous through +pi
     cam = _camera()
     _run(cam, 0.3)
     s = cam.series()

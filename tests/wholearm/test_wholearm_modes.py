@@ -8,7 +8,15 @@ import pytest
 from ilcframe.errors import ConfigError
 from ilcframe.wholearm.mechanics.contacts import detect_contacts
 from ilcframe.wholearm.mechanics.kinematics import grasp_matrix
-from ilcframe.wholearm.mechanics.modes import TIE_BREAKS, assign_modes, constraint_matrix, numerical_rank
+from ilcframe.wholearm.mechanics.layout import FINGERS
+from ilcframe.wholearm.mechanics.modes import (
+    TIE_BREAKS,
+    ControlMode,
+    ManipulationMode,
+    assign_modes,
+    constraint_matrix,
+    numerical_rank,
+)
 from ilcframe.wholearm.mechanics.scene import scene_of
 
 
@@ -66,3 +74,23 @@ def test_more_contacts_strategy(rig, asym, asym_held):
         m = assign_modes(G, two_left, "more_contacts", current=current)
         assert m.tie and m.velocity_finger == 0
     assert numerical_rank(np.zeros((0, 3))) == 0
+
+
+def test_the_mode_enums_keep_their_stored_ints_and_read_their_labels():
+    # plan files and logs store the ints; configs and logs show the labels
+    assert [int(m) for m in ManipulationMode] == [0, 1, 2]
+    assert ManipulationMode.labels() == ("quasi-static", "dynamic", "caging")
+    assert [int(m) for m in ControlMode] == [0, 1] and ControlMode.labels() == ("velocity", "torque")
+    assert str(ManipulationMode.QUASI_STATIC) == f"{ManipulationMode.QUASI_STATIC}" == "quasi-static"
+    for spelling in ("quasi-static", "quasi_static", "QUASI_STATIC", 0, np.int8(0), ManipulationMode.QUASI_STATIC):
+        assert ManipulationMode.parse(spelling) is ManipulationMode.QUASI_STATIC
+    assert ControlMode.parse("torque") is ControlMode.TORQUE
+    assert np.array_equal(np.array([0, 2, 1]) == ManipulationMode.CAGING, [False, True, False])
+    for bad in ("position", 2, True, None):
+        with pytest.raises(ValueError, match="velocity"):
+            ControlMode.parse(bad)
+
+
+def test_the_fingers_are_named_once():
+    assert FINGERS == ("left", "right")
+    assert FINGERS.index("right") == 1

@@ -11,6 +11,7 @@ import pytest
 from ilcframe.errors import ConfigError
 from ilcframe.wholearm.mechanics.geometry import transform
 from ilcframe.wholearm.mechanics.grasp import resting_pose
+from ilcframe.wholearm.mechanics.modes import ControlMode
 from ilcframe.wholearm.mechanics.statics import finger_gravity_term
 from ilcframe.wholearm.sim.motor import FingerCommand, commanded_torque, friction_torque, motor_torque
 from ilcframe.wholearm.sim.rig import WholeArmRig
@@ -93,7 +94,7 @@ def test_saturation_and_torque_constant_are_exact(rig, asym):
     assert friction_torque(5e-4, 0.0, 0.1, 1e-3) == pytest.approx(-0.05)
 
 
-def test_velocity_mode_tracks_a_ramp_and_modes_switch(rig, asym):
+def test_velocity_mode_tracks_a_ramp_and_control_modes_change(rig, asym):
     sim = free_rig(rig, asym)
     rate = 0.5
     sim.set_commands([FingerCommand("velocity", float(OPEN[0]), -rate), FingerCommand("velocity", float(OPEN[1]))])
@@ -102,10 +103,10 @@ def test_velocity_mode_tracks_a_ramp_and_modes_switch(rig, asym):
     # PD with kP = 100 N m/rad: following error (b rate + g) / kP, below 2 mrad here
     assert abs(st.theta[0] - (OPEN[0] - rate * 0.4)) < 2e-3
     assert abs(st.thetadot[0] + rate) < 1e-2
-    assert st.modes == ("velocity", "velocity")
+    assert st.modes == (ControlMode.VELOCITY, ControlMode.VELOCITY)
     sim.step(0.01, [FingerCommand("torque", tau_ff=0.1), FingerCommand("velocity", float(OPEN[1]))])
     st = sim.state()
-    assert st.modes == ("torque", "velocity") and st.tau_command[0] == 0.1
+    assert st.modes == (ControlMode.TORQUE, ControlMode.VELOCITY) and st.tau_command[0] == 0.1
 
 
 def test_joint_stops(rig, asym):
@@ -127,6 +128,8 @@ def test_bad_calls(rig, asym):
         sim.step(0.01, [FingerCommand()])
     with pytest.raises(ValueError, match="mode"):
         FingerCommand("position")
+    # a command's mode is a ControlMode, given as the member or its label
+    assert FingerCommand("torque").mode is FingerCommand(ControlMode.TORQUE).mode is ControlMode.TORQUE
 
 
 def random_commands(rng: np.random.Generator, theta0: np.ndarray, n: int) -> list[list[FingerCommand]]:

@@ -1,4 +1,4 @@
-"""``python -m ilcframe.bench wholearm``: speed of the whole-arm ILC trials with the camera in the loop (issue 5).
+"""``python -m ilcframe.bench wholearm``: speed of the whole-arm ILC trials with the camera in the loop.
 
 Prints JSON lines:
 
@@ -26,6 +26,7 @@ import numpy as np
 from ilcframe.bench._util import emit
 from ilcframe.config.store import compose_config
 from ilcframe.experiment import build_experiment
+from ilcframe.rundir import read_ledger
 from ilcframe.runner.manager import TrialManager
 from ilcframe.runner.seeding import trial_rng
 
@@ -107,7 +108,7 @@ def main(argv: list[str]) -> None:
         res = mgr.run()
         wall = time.perf_counter() - t0
         primary = mgr.experiment.primary_metric
-        values = [float(line["metrics"][primary]) for line in _ledger(Path(tmp) / "run")]
+        values = [float(e["metrics"][primary]) for e in read_ledger(mgr.ledger_path).entries]
     emit(
         "wholearm_campaign",
         experiment=args.experiment,
@@ -121,9 +122,3 @@ def main(argv: list[str]) -> None:
         last_over_first=round(values[-1] / values[0], 4) if values and values[0] > 0 else None,
         finite=bool(np.all(np.isfinite(values))),
     )
-
-
-def _ledger(run: Path) -> list[dict]:
-    import json
-
-    return [json.loads(x) for x in (run / "ledger.jsonl").read_text().splitlines() if x.strip()]

@@ -1,8 +1,8 @@
-"""``python -m ilcframe.bench planner``: the contact-state planner over 20 seeds per task (issue 4 benchmark).
+"""``python -m ilcframe.bench planner``: the contact-state planner over 20 seeds per task.
 
 For each task (``conf/task/*.yaml``, default both hexagons, tilted and rolled) and seed 0..n-1 with the default
 planner config (``conf/planner/default.yaml``, budget 30 s / 400 subgoals / 3000 expansions): whether a plan was
-found (phase 1 and phase 2), the planning time, the subgoals generated and on the path, the control-mode switches
+found (phase 1 and phase 2), the planning time, the subgoals generated and on the path, the control-mode swaps
 and the manipulation modes used; then each plan is run open loop in the Pymunk rig configured like the planner's model
 and in one with the object twice as heavy (``--mismatch-mass``), and the final object errors against the goal
 pose are summarised. One JSON line per task with the success rate, the time statistics and the open-loop
@@ -52,7 +52,7 @@ def bench_task(
     heavy = dataclasses.replace(
         setup.obj, mass=setup.obj.mass * mass_factor, inertia_com=setup.obj.inertia_com * mass_factor
     )
-    times, subgoals, on_path, switches, fails, modes = [], [], [], [], [], set()
+    times, subgoals, on_path, swaps, fails, modes = [], [], [], [], [], set()
     ol: dict[str, list] = {
         "matched_pos": [],
         "matched_ang": [],
@@ -82,7 +82,7 @@ def bench_task(
         times.append(wall)
         subgoals.append(b.info["search"]["subgoals"])
         on_path.append(len(b.info["subgoals"]))
-        switches.append(b.info["n_switches"])
+        swaps.append(b.info["n_swaps"])
         used = sorted(set(b.plan.mode_names()))
         modes.update(used)
         extra = {}
@@ -110,7 +110,7 @@ def bench_task(
                 wall_s=round(wall, 3),
                 subgoals=subgoals[-1],
                 path_subgoals=on_path[-1],
-                switches=switches[-1],
+                swaps=swaps[-1],
                 modes=used,
                 **extra,
             )
@@ -148,7 +148,7 @@ def bench_task(
         subgoals_mean=round(float(np.mean(subgoals)), 1) if ok else None,
         subgoals_max=int(np.max(subgoals)) if ok else None,
         path_subgoals_mean=round(float(np.mean(on_path)), 1) if ok else None,
-        switches_min=int(np.min(switches)) if ok else None,
+        swaps_min=int(np.min(swaps)) if ok else None,
         manipulation_modes_used=sorted(modes),
         target_wall_s=30.0,
         target_success_rate=0.9,
@@ -173,7 +173,7 @@ def bench_random(seed: int, n_tilt: int, n_roll: int, planner: str) -> None:
         row = dict(task=rt.task.name, kind=rt.kind, rig=rt.rig, vertices=len(rt.object_section["vertices_m"]))
         try:
             b = plan_task(rt.task, cfg, None, rt.object_section)
-            row.update(success=True, switches=b.info["n_switches"], modes=sorted(set(b.plan.mode_names())))
+            row.update(success=True, swaps=b.info["n_swaps"], modes=sorted(set(b.plan.mode_names())))
         except InfeasiblePlanError as e:
             row.update(success=False, reason=str(e).splitlines()[0], why=why_line(str(e)))
         row["wall_s"] = round(time.perf_counter() - t0, 3)

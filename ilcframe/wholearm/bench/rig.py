@@ -1,4 +1,4 @@
-"""``python -m ilcframe.bench rig``: Pymunk rig throughput and torque-range throughput (issue 3 benchmark).
+"""``python -m ilcframe.bench rig``: Pymunk rig throughput and torque-range throughput.
 
 1. ``rig_step``: the asymmetric hexagon held between the fingers (left velocity-controlled holding its angle, right
    torque-controlled at the middle of its torque range), 1 kHz physics, 10 ms control steps: physics steps per
@@ -6,7 +6,7 @@
 2. ``torque_range``: a 6.01 s trajectory sampled at 100 Hz (601 samples) recorded from the rig while the left finger
    pushes the object along a quintic (-0.08 rad over 6.01 s); per sample the contacts, eq. 2's data and the torque
    range of the right finger; the time of the LPs alone per backend, and of the whole chain with the default one.
-Targets (issue 3): real-time factor >= 50 at 1 kHz; the 601-sample torque range in under 1 s.
+Targets: real-time factor >= 50 at 1 kHz; the 601-sample torque range in under 1 s.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ from ilcframe.config.store import compose_group
 from ilcframe.wholearm.mechanics.contacts import detect_contacts
 from ilcframe.wholearm.mechanics.grasp import held_configuration
 from ilcframe.wholearm.mechanics.layout import object_layout, rig_layout
+from ilcframe.wholearm.mechanics.modes import ControlMode
 from ilcframe.wholearm.mechanics.scene import scene_of
 from ilcframe.wholearm.mechanics.statics import statics_problem
 from ilcframe.wholearm.mechanics.statics_lp import LP_BACKENDS, torque_range_solver
@@ -40,7 +41,10 @@ def _held_rig(rig_name: str, obj_name: str) -> tuple[WholeArmRig, list[FingerCom
     tr = torque_range_solver(rig).solve(statics_problem(rig, obj, contacts, theta, pose, 1))
     sim = WholeArmRig(rig, obj)
     sim.reset(theta, pose)
-    cmds = [FingerCommand("velocity", float(theta[0])), FingerCommand("torque", tau_ff=0.5 * (tr.tau_min + tr.tau_max))]
+    cmds = [
+        FingerCommand(ControlMode.VELOCITY, float(theta[0])),
+        FingerCommand(ControlMode.TORQUE, tau_ff=0.5 * (tr.tau_min + tr.tau_max)),
+    ]
     sim.set_commands(cmds)
     sim.step(0.2)  # settle
     return sim, cmds
@@ -84,7 +88,7 @@ def trajectory_states(rig_name: str, obj_name: str, duration: float = 6.01, rate
     for k in range(n):
         st = sim.state()
         theta[k], pose[k] = st.theta, st.pose
-        cmd = FingerCommand("velocity", float(th0 + delta * shape[k]), float(delta * rate_shape[k]))
+        cmd = FingerCommand(ControlMode.VELOCITY, float(th0 + delta * shape[k]), float(delta * rate_shape[k]))
         sim.step(1.0 / rate, [cmd, cmds[1]])
     return sim.layout, sim.object, theta, pose
 

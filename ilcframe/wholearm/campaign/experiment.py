@@ -1,23 +1,28 @@
-"""Experiments ``wholearm_asym_hexagon`` / ``wholearm_regular_hexagon``: whole-arm manipulation learned over trials
-by the combined torque/velocity ILC (SPEC §1 "Iterative learning control" and "Reported results"; seed 001 §IV-V).
+"""Experiments ``wholearm_asym_hexagon``, ``wholearm_regular_hexagon``, ``wholearm_asym_hexagon_roll`` and
+``wholearm_regular_hexagon_roll``: whole-arm manipulation learned over trials by the combined torque/velocity ILC
+(SPEC §1 "Iterative learning control" and "Reported results"; seed 001 §IV-V).
 
-Parts (each in its own module):
+Parts, each in its own module of :mod:`ilcframe.wholearm.campaign`:
 
-- the reference: a contact-state plan of the task (``reference.kind: plan``, :mod:`wholearm_plan`) or the
-  single-mode push of :mod:`wholearm_push` (``reference.kind: push``), as a
-  :class:`~ilcframe.wholearm.campaign.reference.Reference`;
+- the reference (``reference`` section, :class:`ReferenceSourceConfig`): a contact-state plan of the task
+  (``reference.kind: plan``, :mod:`~ilcframe.wholearm.campaign.plan`: a plan file, or the ``task`` planned with the
+  ``planner`` section) or the single-mode push of :mod:`~ilcframe.wholearm.campaign.push` (``reference.kind: push``),
+  as a :class:`~ilcframe.wholearm.campaign.reference.Reference`;
 - the plant: the Pymunk rig built from the planner's ``rig`` / ``object`` configs changed by ``mismatch``
-  (:mod:`wholearm_mismatch`), so that executing the plan open loop misses the goal, with the velocity finger's
-  feedback gains of eq. 6 from ``controller``;
+  (:mod:`~ilcframe.wholearm.campaign.mismatch`), so that executing the plan open loop misses the goal, with the
+  velocity finger's feedback gains of eq. 6 from ``controller``; :mod:`~ilcframe.wholearm.campaign.plant` is its
+  side of the ``ilcframe.plant`` contract;
 - the camera: ``camera`` / ``markers`` configs (``ilcframe.vision``) at the trial's frame rate, drawing the markers
   where they really are; the learner's object error comes only from it;
-- the learner: :class:`~ilcframe.wholearm.campaign.learner.WholeArmLearner` (eqs. 6-9);
-- the trial loop and faults: :mod:`wholearm_trial`, :mod:`wholearm_faults`; record and metrics:
-  :mod:`wholearm_record`.
+- the learner: :class:`~ilcframe.wholearm.campaign.learner.WholeArmLearner` (eqs. 6-9; ``learner`` section,
+  :mod:`~ilcframe.wholearm.campaign.config`);
+- the trial loop and faults: :mod:`~ilcframe.wholearm.campaign.trial` (``trial`` section),
+  :mod:`~ilcframe.wholearm.campaign.faults` (``faults`` section); record and metrics:
+  :mod:`~ilcframe.wholearm.campaign.record`.
 
-Both experiment names build the same experiment; they differ in their config files (task, object, gains).
+All four experiment names build the same experiment with :func:`build`; they differ in their config files
+(``conf/experiment/wholearm_*.yaml``: task, rig, object, gains).
 """
-
 from __future__ import annotations
 
 from collections.abc import Callable
@@ -125,7 +130,7 @@ def _check_task_names(cfg: DictConfig, rig: RigConfig, obj: ObjectConfig) -> Non
               f"{used!r}, or compose {key}={named}")
 
 
-def build_wholearm(cfg: DictConfig) -> WholeArmExperiment:
+def build(cfg: DictConfig) -> WholeArmExperiment:
     """Build the experiment from the whole composed config (sections in the module docstring)."""
     rig_cfg = typed_section(_section(cfg, "rig"), RigConfig, "rig")
     obj_cfg = typed_section(_section(cfg, "object"), ObjectConfig, "object")

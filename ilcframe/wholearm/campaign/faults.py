@@ -1,4 +1,4 @@
-"""Detecting a dropped or ejected object during a whole-arm trial, from the camera alone (issue 5, "Faults").
+"""Detecting a dropped or ejected object during a whole-arm trial, from the camera alone.
 
 The monitor sees what a lab's safety check would: the camera's delivered measurements (timestamped, with the
 latency) and the plan. A trial is failed and stopped at the first of

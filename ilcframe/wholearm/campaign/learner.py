@@ -1,10 +1,10 @@
 """The combined whole-arm learner: PD-type ILC for the velocity finger, optimisation-based ILC for the torque
 finger (SPEC §1 "Iterative learning control", seed 001 Section IV; eqs. 6-9).
 
-Per sample t the plan names the velocity finger V(t) and the torque finger T(t) = 1 - V(t); the roles switch at
-the plan's control-mode switches. The memory holds one feedforward signal per role, indexed by time:
+Per sample t the plan names the velocity finger V(t) and the torque finger T(t) = 1 - V(t); the roles swap at
+the plan's control-mode swaps. The memory holds one feedforward signal per role, indexed by time:
 
-Velocity finger (eqs. 6-7), on each run of constant V separately (a switch changes which joint the error is on):
+Velocity finger (eqs. 6-7), on each run of constant V separately (a swap changes which joint the error is on):
 
     u_k(t)       = kP e_k(t) + kD edot_k(t) + tau_V,k(t)         (the rig's servo; e_k = theta_Vd - theta_V,k)
     tau_V,k+1(t) = Qv[ tau_V,k(t) + kLP e_k(t+1) + kLD (e_k(t+1) - e_k(t)) ],   tau_V,1 = 0
@@ -61,7 +61,8 @@ from ilcframe.learning.laws import pd_type
 from ilcframe.learning.qfilter import ZeroPhaseLowPass
 from ilcframe.signals import TrialRecord
 from ilcframe.wholearm.campaign.config import LowPassConfig, WholeArmLearnerConfig
-from ilcframe.wholearm.campaign.reference import CAGING, QUASI_STATIC, Reference
+from ilcframe.wholearm.campaign.reference import Reference
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 
 Filter = Callable[[np.ndarray], np.ndarray]
 #: the record signals the learner reads
@@ -187,10 +188,10 @@ class WholeArmLearner:
         """Eq. 9 with the range rules, per learning segment and per constant-torque window; (N,) each."""
         r, c = self.ref, self.cfg
         out = tau_k.copy()
-        qs = r.mode == QUASI_STATIC
+        qs = r.mode == ManipulationMode.QUASI_STATIC
         for s in r.learning_segments():
-            mode = int(r.mode[s.start])
-            if r.constant_torque[s.start] or (mode == CAGING and not c.learn_caging):
+            caging = r.mode[s.start] == ManipulationMode.CAGING
+            if r.constant_torque[s.start] or (caging and not c.learn_caging):
                 continue
             rule = RangeRule(r.tau_lo[s], r.tau_hi[s], qs[s], self.tau_limit, c.max_step_Nm)
             step = gradient_step_info(

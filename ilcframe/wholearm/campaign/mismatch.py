@@ -1,4 +1,4 @@
-"""The mismatched plant: the rig and object the trials run on, derived from the planner's model (SPEC §1; issue 5).
+"""The mismatched plant: the rig and object the trials run on, derived from the planner's model (SPEC §1).
 
 The plan is made for the nominal ``rig`` and ``object`` configs. The "real" rig differs (``mismatch`` section,
 :class:`~ilcframe.wholearm.campaign.config.MismatchConfig`):
@@ -28,6 +28,7 @@ from ilcframe.vision.scene import MarkerLayout
 from ilcframe.wholearm.campaign.config import ControllerConfig, MismatchConfig
 from ilcframe.wholearm.mechanics.geometry import centroid
 from ilcframe.wholearm.mechanics.layout import (
+    FINGERS,
     ObjectConfig,
     ObjectLayout,
     RigConfig,
@@ -40,7 +41,7 @@ from ilcframe.wholearm.mechanics.layout import (
 def true_rig_config(rig: RigConfig, m: MismatchConfig, controller: ControllerConfig | None = None) -> RigConfig:
     """The rig config of the real plant (module docstring), with the experiment's servo gains if given."""
     fingers = {}
-    for f, name in enumerate(("left", "right")):
+    for f, name in enumerate(FINGERS):
         fc = getattr(rig, name)
         changes = {"torque_constant_scale": fc.torque_constant_scale * float(m.torque_constant_scale[f])}
         if m.joint_viscous_Nms is not None:

@@ -1,20 +1,21 @@
-"""The planner's plan as the learner's :class:`~ilcframe.wholearm.campaign.reference.Reference` (issue 4 -> 5).
+"""The planner's plan as the learner's :class:`~ilcframe.wholearm.campaign.reference.Reference`.
 
 Where the plan comes from (``reference.plan``):
 
 - ``file: <stem>``: a plan made by ``python -m ilcframe.plan task=...`` (``<stem>.json`` + ``<stem>.npz``), loaded
   with :func:`ilcframe.wholearm.planning.plan_file.load_plan`, which refuses a plan made for another rig or object
   config;
-- ``file: null``: planned now from the composed ``task`` and ``planner`` sections on the experiment's ``rig`` and
-  ``object`` (:func:`ilcframe.wholearm.planning.planner.plan_task`, seeded: the same configs give the same plan). With a
-  ``cache_dir`` the plan is saved there under a key hashing the task, planner, rig and object configs and the
-  planner's source code, so resumed runs and sweep jobs load it instead of planning again.
+- ``file: null``: planned when the experiment is built, from the composed ``task`` and ``planner`` sections on
+  the experiment's ``rig`` and ``object`` (:func:`ilcframe.wholearm.planning.planner.plan_task`, seeded: the same
+  configs give the same plan). With a ``cache_dir`` the plan is saved there under a key hashing the task, planner,
+  rig and object configs and the planner's source code, so resumed runs and sweep jobs load it instead of planning
+  again.
 
 Conversion (Plan field -> Reference field): ``velocity_finger``, ``theta_v`` -> ``theta_V``, ``thetadot_v`` ->
 ``thetadot_V``, ``tau_trial1`` / ``tau_trial2`` -> ``tau_T_first`` / ``tau_T_second``, ``tau_range`` -> ``tau_lo``,
-``tau_hi``, ``manipulation_mode`` -> ``mode`` (same order: quasi-static, dynamic, caging), ``object_pose`` ->
-``pose_d``; the bundle's ``details["theta"]`` -> ``theta_plan`` (start configuration: its first row and the first
-pose), ``info["goal_pose"]`` -> ``goal_pose``.
+``tau_hi``, ``manipulation_mode`` -> ``mode`` (both :class:`~ilcframe.wholearm.mechanics.modes.ManipulationMode`
+ints), ``object_pose`` -> ``pose_d``; the bundle's ``details["theta"]`` -> ``theta_plan`` (start configuration: its
+first row and the first pose), ``info["goal_pose"]`` -> ``goal_pose``.
 
 The constant-torque windows are not a plan field; they are recovered from the plan's own rule (the torque is held at
 the dynamic push's constant c in the dynamic part and up to ``dynamic_lead_s`` before it): each run of dynamic
@@ -37,29 +38,26 @@ from omegaconf import DictConfig, OmegaConf
 
 from ilcframe.errors import PlanMismatchError
 from ilcframe.experiment import typed_section
-from ilcframe.wholearm.campaign.reference import DYNAMIC, MODES, Reference, true_runs
+from ilcframe.wholearm.campaign.reference import Reference, true_runs
 from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 
 log = logging.getLogger(__name__)
 
 
 @dataclass(frozen=True)
 class PlanSourceConfig:
-    """``file``: a plan file stem (or its .json); null plans now. ``cache_dir``: where plans made now are kept
-    (relative to the working directory; null: no cache)."""
+    """``file``: a plan file stem (or its .json); null plans the task when the experiment is built.
+    ``cache_dir``: where the plans so made are kept (relative to the working directory; null: no cache)."""
 
     file: str | None = None
     cache_dir: str | None = "trials/plans/cache"
 
 
-def _normal(name: str) -> str:
-    return name.replace("-", "_").replace(" ", "_")
-
-
 def constant_windows(V: np.ndarray, mode: np.ndarray, tau1: np.ndarray, tau2: np.ndarray) -> np.ndarray:
     """(N,) bool: the constant-torque windows of a plan (module docstring)."""
     mask = np.zeros(len(V), dtype=bool)
-    for run in true_runs(mode == DYNAMIC):
+    for run in true_runs(mode == ManipulationMode.DYNAMIC):
         c1, c2 = tau1[run.start], tau2[run.start]
         same = (tau1[run] == c1) & (tau2[run] == c2) & (V[run] == V[run.start])
         if not same.all():
@@ -73,10 +71,6 @@ def constant_windows(V: np.ndarray, mode: np.ndarray, tau1: np.ndarray, tau2: np
 
 def reference_from_bundle(bundle: Any, source: str) -> Reference:
     """Convert a :class:`~ilcframe.wholearm.planning.plan_file.PlanBundle` (module docstring)."""
-    from ilcframe.wholearm.planning.manipulation_modes import MANIPULATION_MODES
-
-    if [_normal(m) for m in MANIPULATION_MODES] != list(MODES):
-        raise PlanMismatchError(f"the planner's manipulation modes {MANIPULATION_MODES} are not {MODES} in order")
     p = bundle.plan
     n = len(p.t)
     V = np.asarray(p.velocity_finger, dtype=np.int64)

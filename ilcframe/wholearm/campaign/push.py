@@ -29,15 +29,17 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.optimize import brentq
 
+from ilcframe.config.sections import ranged
 from ilcframe.errors import InfeasiblePlanError
 from ilcframe.experiment import check
 from ilcframe.signals import time_grid
 from ilcframe.trajectories import concatenate, hold, quintic
-from ilcframe.wholearm.campaign.reference import QUASI_STATIC, Reference
+from ilcframe.wholearm.campaign.reference import Reference
 from ilcframe.wholearm.mechanics.contacts import detect_contacts
 from ilcframe.wholearm.mechanics.geometry import separation, transform
 from ilcframe.wholearm.mechanics.grasp import held_configuration
-from ilcframe.wholearm.mechanics.layout import ObjectLayout, RigLayout
+from ilcframe.wholearm.mechanics.layout import FINGERS, ObjectLayout, RigLayout
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 from ilcframe.wholearm.mechanics.scene import finger_polygon, scene_of
 from ilcframe.wholearm.mechanics.statics import statics_problem
 from ilcframe.wholearm.mechanics.statics_lp import torque_range_solver
@@ -57,14 +59,14 @@ class PushConfig:
     trial1_fraction: float = 0.5
     trial2_fraction: float = 0.3
     width_cap_Nm: float = 0.6
-    gap_m: float = 1e-5
+    gap_m: float = ranged(1e-5, ge=0)
     #: null: one push; else the other finger then pushes back by this much (deg; the right finger: positive)
     return_travel_deg: float | None = None
     return_move_s: float = 0.8
     switch_hold_s: float = 0.25
 
     def __post_init__(self) -> None:
-        check(self.velocity_finger in ("left", "right"), "velocity_finger", repr(self.velocity_finger), "left, right")
+        check(self.velocity_finger in FINGERS, "velocity_finger", repr(self.velocity_finger), ", ".join(FINGERS))
         check(self.hold_s > 0 and self.move_s > 0, "move_s", "hold_s and move_s must be > 0")
         check(self.duration_s > self.end_s, "duration_s", f"must exceed the motions' end, {self.end_s:g} s")
         check(self.return_move_s > 0 and self.switch_hold_s > 0, "return_move_s", "return_move_s, switch_hold_s > 0")
@@ -74,8 +76,8 @@ class PushConfig:
         check(self.width_cap_Nm > 0, "width_cap_Nm", "must be > 0")
 
     @property
-    def switch_s(self) -> float | None:
-        """Time of the control-mode switch (None for a single push)."""
+    def swap_s(self) -> float | None:
+        """Time of the control-mode swap (None for a single push)."""
         return None if self.return_travel_deg is None else self.hold_s + self.move_s
 
     @property
@@ -126,7 +128,7 @@ class _Follower:
 
 def push_reference(rig: RigLayout, obj: ObjectLayout, cfg: PushConfig) -> Reference:
     """The push reference of the module docstring on the nominal rig and object."""
-    V1 = 0 if cfg.velocity_finger == "left" else 1
+    V1 = FINGERS.index(cfg.velocity_finger)
     theta0, pose0 = held_configuration(rig, obj, gap=cfg.gap_m)
     t = time_grid(cfg.duration_s, cfg.dt_s)
     n = t.size
@@ -137,17 +139,17 @@ def push_reference(rig: RigLayout, obj: ObjectLayout, cfg: PushConfig) -> Refere
     follower = _Follower(rig, obj, pose0, theta0, cfg.gap_m)
     solver = torque_range_solver(rig)
     pose_d, theta_plan, lo, hi = np.zeros((n, 3)), np.zeros((n, 2)), np.zeros(n), np.zeros(n)
-    switched = False
+    swapped = False
     for i in range(n):
-        if cfg.switch_s is not None and not switched and t[i] >= cfg.switch_s - 1e-9:
+        if cfg.swap_s is not None and not swapped and t[i] >= cfg.swap_s - 1e-9:
             # the other finger takes over at its planned angle: hold, then push back
-            switched = True
+            swapped = True
             V[i:] = 1 - V1
             a = float(theta_plan[i - 1, 1 - V1])
             q, qd = _rest_to_rest(
                 a,
                 a + np.deg2rad(cfg.return_travel_deg),
-                cfg.switch_s + cfg.switch_hold_s,
+                cfg.swap_s + cfg.switch_hold_s,
                 cfg.return_move_s,
                 cfg.duration_s,
                 t,
@@ -176,7 +178,7 @@ def push_reference(rig: RigLayout, obj: ObjectLayout, cfg: PushConfig) -> Refere
         tau_T_second=anchor + inward * cfg.trial2_fraction * width,
         tau_lo=lo,
         tau_hi=hi,
-        mode=np.full(n, QUASI_STATIC),
+        mode=np.full(n, ManipulationMode.QUASI_STATIC),
         constant_torque=np.zeros(n, dtype=bool),
         pose_d=pose_d,
         theta_plan=theta_plan,

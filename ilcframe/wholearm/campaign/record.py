@@ -1,4 +1,4 @@
-"""The whole-arm trial record: logged signals (units, channel names) and the per-trial metrics (issue 5).
+"""The whole-arm trial record: logged signals (units, channel names) and the per-trial metrics.
 
 Errors are desired minus actual; an orientation difference is wrapped to (-pi, pi]. Metrics, from the *true*
 object pose (what really happened; the learner only ever sees the camera):
@@ -20,8 +20,10 @@ import numpy as np
 from ilcframe.signals import TrialRecord
 from ilcframe.wholearm.campaign.config import TrialConfig
 from ilcframe.wholearm.campaign.learner import OBJECT_ERROR, VELOCITY_ERROR
-from ilcframe.wholearm.campaign.reference import DYNAMIC, MODES, Reference, true_runs
+from ilcframe.wholearm.campaign.reference import Reference, true_runs
 from ilcframe.wholearm.campaign.trial import CONTACT_BODIES, TrialData
+from ilcframe.wholearm.mechanics.layout import FINGERS
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 
 METRICS = {
     "rms_object_position_error_m": "RMS object position tracking error (true pose), m",
@@ -41,7 +43,6 @@ PUSH_METRICS = ("push_torque_Nm", "push_lead_torque_Nm")
 PRIMARY = "rms_object_position_error_m"
 
 POSE = ["x", "y", "theta"]
-FINGERS = ["left", "right"]
 UNITS_POSE = "m, m, rad"
 
 
@@ -67,7 +68,7 @@ def push_constants(mode: np.ndarray, constant: np.ndarray, tau_T: np.ndarray) ->
     dynamic push (``mode`` (N,)): its dynamic part and its quasi-static lead (the lead's key only if it has one);
     {} for a plan without a push."""
     for w in true_runs(constant):
-        dyn = np.flatnonzero(mode[w] == DYNAMIC)
+        dyn = np.flatnonzero(mode[w] == ManipulationMode.DYNAMIC)
         if dyn.size:
             out = {"push_torque_Nm": float(tau_T[w.start + dyn[0]])}
             if dyn[0] > 0:
@@ -158,7 +159,7 @@ def build_record(ref: Reference, d: TrialData, memory_tau: tuple[np.ndarray, np.
         "feedforward_velocity": "N m",
         "feedforward_torque": "N m",
         "torque_range": "N m",
-        "mode": ", ".join(f"{i} {m}" for i, m in enumerate(MODES)),
+        "mode": ", ".join(f"{int(m)} {m}" for m in ManipulationMode),
         "constant_torque": "1 held constant",
         "contact_count": "contacts",
         "contact_force": "N",
@@ -169,7 +170,10 @@ def build_record(ref: Reference, d: TrialData, memory_tau: tuple[np.ndarray, np.
         for name in ("pose_desired", "pose_true", "pose_measured", "pose_online", "object_error_true", OBJECT_ERROR)
     }
     channels.update(
-        {name: FINGERS for name in ("theta", "theta_encoder", "theta_plan", "command", "motor_torque", "feedforward")}
+        {
+            name: list(FINGERS)
+            for name in ("theta", "theta_encoder", "theta_plan", "command", "motor_torque", "feedforward")
+        }
     )
     channels.update(
         {

@@ -3,12 +3,13 @@
 A :class:`Reference` holds, per sample t_i (i = 0 .. N-1, dt = 0.01 s in the paper's set-up):
 
 - ``velocity_finger[i]``  0 (left) or 1 (right): which finger is velocity-controlled; the other one is the
-  torque finger T = 1 - V. The roles switch where this changes (the plan's control-mode switches);
+  torque finger T = 1 - V. The roles swap where this changes (the plan's control-mode swaps);
 - ``theta_V``, ``thetadot_V``  the velocity finger's joint reference (rad, rad/s), eq. 6's theta_Vd;
 - ``tau_T_first``, ``tau_T_second``  the torque finger's planned torque for trials 1 and 2 (N m; eq. 9 needs two
   different ones so that the first secant exists);
 - ``tau_lo``, ``tau_hi``  the planned torque range [tau_Tmin, tau_Tmax] of eqs. 2-3 (NaN where the plan has none);
-- ``mode``  the manipulation mode, an index into :data:`MODES` (quasi-static, dynamic, caging);
+- ``mode``  the manipulation mode, a :class:`~ilcframe.wholearm.mechanics.modes.ManipulationMode` as an int
+  (0 quasi-static, 1 dynamic, 2 caging);
 - ``constant_torque``  samples where the torque is held at one constant that is learned as one number (the
   dynamic parts and the quasi-static lead before them; the paper: the right finger from 2.47 s to 3.35 s);
 - ``pose_d``  the desired object pose (x, y, theta) x_Od of eq. 8;
@@ -28,11 +29,9 @@ from dataclasses import dataclass, fields
 import numpy as np
 
 from ilcframe.errors import PlanMismatchError
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 from ilcframe.wholearm.mechanics.statics import POINT_RANGE_TOL_NM
 
-MODES = ("quasi_static", "dynamic", "caging")
-MODE_INDEX = {name: i for i, name in enumerate(MODES)}
-QUASI_STATIC, DYNAMIC, CAGING = 0, 1, 2
 _DTYPES = {"velocity_finger": np.int64, "mode": np.int64, "constant_torque": bool}
 
 
@@ -94,14 +93,15 @@ class Reference:
             raise PlanMismatchError("reference time grid must have >= 2 strictly increasing samples")
         if not np.isin(self.velocity_finger, (0, 1)).all():
             raise PlanMismatchError("reference velocity_finger must be 0 (left) or 1 (right) at every sample")
-        if not np.isin(self.mode, range(len(MODES))).all():
-            raise PlanMismatchError(f"reference mode must index {MODES} at every sample")
+        if not np.isin(self.mode, list(ManipulationMode)).all():
+            modes = ", ".join(f"{int(m)} {m}" for m in ManipulationMode)
+            raise PlanMismatchError(f"reference mode must be a manipulation mode ({modes}) at every sample")
         both = np.isfinite(self.tau_lo) & np.isfinite(self.tau_hi)
         crossed = both & (self.tau_lo > self.tau_hi)
         if np.any(self.tau_lo[crossed] - self.tau_hi[crossed] > POINT_RANGE_TOL_NM):
             i = int(np.flatnonzero(crossed & (self.tau_lo - self.tau_hi > POINT_RANGE_TOL_NM))[0])
             raise PlanMismatchError(f"reference torque range has tau_lo > tau_hi at t = {self.t[i]:.3f} s")
-        if crossed.any():  # a point range crossed by round-off (plan files from before solved_range): the point
+        if crossed.any():  # a point range crossed by round-off (within POINT_RANGE_TOL_NM): the point
             mid = 0.5 * (self.tau_lo[crossed] + self.tau_hi[crossed])
             lo, hi = self.tau_lo.copy(), self.tau_hi.copy()
             lo[crossed], hi[crossed] = mid, mid
@@ -118,7 +118,7 @@ class Reference:
             if np.ptp(self.velocity_finger[s]) != 0:
                 raise PlanMismatchError(
                     f"a constant-torque window ({self.t[s.start]:.3f}-{self.t[s.stop - 1]:.3f} s) spans a "
-                    "control-mode switch; the torque finger must not change inside it"
+                    "control-mode swap; the torque finger must not change inside it"
                 )
 
     @property
@@ -136,11 +136,11 @@ class Reference:
 
     @property
     def switch_times(self) -> np.ndarray:
-        """Times (s) of the control-mode switches (first sample of each new velocity finger)."""
+        """Times (s) of the control-mode swaps (first sample of each new velocity finger)."""
         return np.array([self.t[s.start] for s in runs(self.velocity_finger)[1:]])
 
     def role_segments(self) -> list[slice]:
-        """Runs of constant velocity finger (between control-mode switches)."""
+        """Runs of constant velocity finger (between control-mode swaps)."""
         return runs(self.velocity_finger)
 
     def learning_segments(self) -> list[slice]:

@@ -1,5 +1,5 @@
 """One whole-arm trial: the mismatched Pymunk rig driven by the plan and the learned feedforward, watched by the
-emulated camera (SPEC §1 eqs. 6 and 9; issue 5).
+emulated camera (SPEC §1 eqs. 6 and 9).
 
 Control period dt = the plan's grid (0.01 s); the rig runs its 1 kHz physics inside each period. At t_i:
 
@@ -33,13 +33,14 @@ from ilcframe.vision.sensor import Camera
 from ilcframe.wholearm.campaign.config import FaultConfig, TrialConfig
 from ilcframe.wholearm.campaign.faults import Fault, FaultMonitor
 from ilcframe.wholearm.campaign.reference import Reference
-from ilcframe.wholearm.mechanics.layout import ObjectLayout, RigLayout
+from ilcframe.wholearm.mechanics.layout import FINGERS, ObjectLayout, RigLayout
+from ilcframe.wholearm.mechanics.modes import ControlMode
 from ilcframe.wholearm.mechanics.scene import finger_polygon
 from ilcframe.wholearm.sim.motor import FingerCommand
 from ilcframe.wholearm.sim.rig import WholeArmRig
 
 #: columns of the contact summary signals
-CONTACT_BODIES = ("environment", "left", "right")
+CONTACT_BODIES = ("environment", *FINGERS)
 
 
 @dataclass
@@ -86,7 +87,7 @@ def in_loop_camera_config(cfg: CameraConfig, trial: TrialConfig) -> CameraConfig
 
 def misplaced_marker_camera(cfg: CameraConfig, nominal: MarkerLayout, actual: MarkerLayout) -> Camera:
     """A camera that draws the markers where they really are (``actual``) while its pose estimator fits the
-    nominal layout of the markers config: a marker placement error (issue 5's model mismatch).
+    nominal layout of the markers config: a marker placement error (``mismatch.marker_offset_m``).
 
     ``Camera`` renders the scene's markers and refuses a scene whose layout differs from its own, so it is built
     with the actual layout and its estimator is then rebuilt on the nominal one (``PoseEstimator`` is the same
@@ -185,8 +186,10 @@ class TrialRunner:
             if i == n - 1:
                 break
             cmds = [FingerCommand(), FingerCommand()]
-            cmds[V] = FingerCommand("velocity", float(ref.theta_V[i]), float(ref.thetadot_V[i]), float(tau_V[i]))
-            cmds[1 - V] = FingerCommand("torque", tau_ff=float(tau_T[i]))
+            cmds[V] = FingerCommand(
+                ControlMode.VELOCITY, float(ref.theta_V[i]), float(ref.thetadot_V[i]), float(tau_V[i])
+            )
+            cmds[1 - V] = FingerCommand(ControlMode.TORQUE, tau_ff=float(tau_T[i]))
             self._inject(k, float(ref.t[i]), float(ref.t[i + 1]))
             self.rig.step(float(ref.t[i + 1] - ref.t[i]), cmds)
         series = self.camera.series()

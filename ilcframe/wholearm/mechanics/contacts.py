@@ -21,9 +21,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ilcframe.wholearm.mechanics.geometry import edge_vectors
+from ilcframe.wholearm.mechanics.layout import FINGERS
 from ilcframe.wholearm.mechanics.scene import Scene
-
-FINGER_BODY_NAMES = ("left", "right")
 
 
 @dataclass(frozen=True)
@@ -46,10 +45,6 @@ class Contact:
     edge: int
     kind: str = "vertex-edge"
     edge_pair: tuple[int, int] | None = None
-
-    @property
-    def is_environment(self) -> bool:
-        return self.finger is None
 
 
 @dataclass
@@ -114,7 +109,7 @@ def _pair_contacts(obj: _Edges, other: _Edges, tol: float) -> list[_Candidate]:
 def detect_contacts(scene: Scene, tol: float) -> tuple[Contact, ...]:
     """All contacts of the object with the environment and the two finger links, within ``tol`` (m)."""
     bodies = [(name, None, poly) for name, poly in zip(scene.environment_names, scene.environment)]
-    bodies += [(FINGER_BODY_NAMES[f], f, scene.fingers[f]) for f in (0, 1)]
+    bodies += [(name, f, scene.fingers[f]) for f, name in enumerate(FINGERS)]
     out: list[Contact] = []
     obj = _Edges.of(scene.object)
     lo, hi = scene.object.min(axis=0) - tol, scene.object.max(axis=0) + tol

@@ -36,10 +36,11 @@ from ilcframe.wholearm.mechanics.geometry import (
     validate_polygon,
 )
 
-FINGER_NAMES = ("left", "right")
-#: SPEC §1 default palm: a floor (top face at y = 0) between the joints; a config replaces it under the name "floor"
+#: the fingers by index, as configs, logs and plan files name them: finger 0 is the left one, finger 1 the right one
+FINGERS = ("left", "right")
 LP_BACKENDS = ("clarabel", "cvxpy")
 CVXPY_SOLVERS = ("CLARABEL", "HIGHS")
+#: SPEC §1 default palm: a floor (top face at y = 0) between the joints; a config replaces it under the name "floor"
 DEFAULT_FLOOR_M = ((-0.09, -0.02), (0.09, -0.02), (0.09, 0.0), (-0.09, 0.0))
 
 
@@ -340,7 +341,7 @@ def rig_layout(cfg: RigConfig | Any, key: str = "rig") -> RigLayout:
     if left.joint[0] >= right.joint[0]:
         raise ConfigError(f"{key}.left.joint_m", "the left finger's joint must be left of the right one's (x smaller)")
     for n in cfg.environment:
-        if n in FINGER_NAMES:
+        if n in FINGERS:
             raise ConfigError(f"{key}.environment.{n}", "an environment polygon cannot be named like a finger")
     env = tuple((str(n), validate_polygon(p, f"environment {n}")) for n, p in cfg.environment.items())
     tilt = np.deg2rad(cfg.tilt_deg)

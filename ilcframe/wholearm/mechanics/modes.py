@@ -12,17 +12,79 @@ the named strategy in :data:`TIE_BREAKS` decides ("keep": keep the current assig
 velocity finger, the better support surface, then "keep").
 
 Ranks are numerical: singular values above ``rank_tol`` times the largest (lever arms in metres, forces unitless).
+
+The mode vocabularies of the whole-arm area live here: :class:`ControlMode` (how one finger is driven; the two
+fingers exchanging theirs is a *control-mode swap*) and :class:`ManipulationMode` (how the torque finger holds the
+object). Both are ``IntEnum``: plan files and logs store the int, configs and logs show the label.
 """
 
 from __future__ import annotations
 
+import enum
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Self
 
 import numpy as np
 
 from ilcframe.errors import ConfigError
 from ilcframe.wholearm.mechanics.contacts import Contact, contacts_of
+
+
+class _LabelledMode(enum.IntEnum):
+    """An ``IntEnum`` shown as its :attr:`label` (``str``, ``format``, logs); :meth:`parse` reads a member, its int,
+    its label or its name."""
+
+    @property
+    def label(self) -> str:
+        """The member's name in lower case, words joined by "-" ("quasi-static")."""
+        return self.name.lower().replace("_", "-")
+
+    def __str__(self) -> str:
+        return self.label
+
+    def __format__(self, spec: str) -> str:
+        return format(self.label, spec)
+
+    @classmethod
+    def labels(cls) -> tuple[str, ...]:
+        """The labels in the order of the ints."""
+        return tuple(m.label for m in cls)
+
+    @classmethod
+    def parse(cls, value: object) -> Self:
+        """The member ``value`` names: a member, its int (as plan files and logs store it), its label, or its
+        name ("quasi-static", "quasi_static" and "QUASI_STATIC" alike); ValueError naming the choices otherwise."""
+        if isinstance(value, cls):
+            return value
+        if isinstance(value, str):
+            member = cls.__members__.get(value.strip().upper().replace("-", "_"))
+            if member is not None:
+                return member
+        elif isinstance(value, (int, np.integer)) and not isinstance(value, bool):
+            if int(value) in cls._value2member_map_:
+                return cls(int(value))
+        choices = ", ".join(f"{m.label} ({int(m)})" for m in cls)
+        raise ValueError(f"{value!r} is not a {cls.__name__}: one of {choices}")
+
+
+class ControlMode(_LabelledMode):
+    """How one finger's driver is commanded (eq. 6): ``VELOCITY`` tracks a joint reference (PD + feedforward),
+    ``TORQUE`` applies its feedforward torque only. Eqs. 4-5 make one finger velocity-controlled and the other
+    torque-controlled; a control-mode swap is where the two exchange these modes."""
+
+    VELOCITY = 0
+    TORQUE = 1
+
+
+class ManipulationMode(_LabelledMode):
+    """How the torque finger's torque holds the object (SPEC §1 "Manipulation modes"): ``QUASI_STATIC`` inside
+    its torque range (eqs. 2-3), ``DYNAMIC`` beyond the range's pushing end (a push), ``CAGING`` short of its
+    releasing end (gravity turns the object, the fingers and the environment only confine it)."""
+
+    QUASI_STATIC = 0
+    DYNAMIC = 1
+    CAGING = 2
 
 
 def constraint_matrix(G: np.ndarray, contacts: tuple[Contact, ...], velocity_finger: int) -> np.ndarray:

@@ -14,7 +14,7 @@ import numpy as np
 
 from ilcframe.errors import GeometryError
 from ilcframe.wholearm.mechanics.geometry import overlap_report, rot, transform
-from ilcframe.wholearm.mechanics.layout import ObjectLayout, RigLayout
+from ilcframe.wholearm.mechanics.layout import FINGERS, ObjectLayout, RigLayout
 
 
 @dataclass(frozen=True)
@@ -68,7 +68,7 @@ def check_start(scene: Scene, object_name: str, tol: float) -> None:
     ]
     pairs += [
         (scene.object, f"object {object_name}", scene.fingers[i], f"finger {name}")
-        for i, name in enumerate(("left", "right"))
+        for i, name in enumerate(FINGERS)
     ]
     pairs.append((scene.fingers[0], "finger left", scene.fingers[1], "finger right"))
     for a, na, b, nb in pairs:

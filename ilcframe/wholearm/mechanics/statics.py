@@ -27,7 +27,7 @@ import numpy as np
 from scipy.optimize import nnls
 
 from ilcframe.wholearm.mechanics.contacts import Contact
-from ilcframe.wholearm.mechanics.geometry import cross2, rot, transform
+from ilcframe.wholearm.mechanics.geometry import cross2, rot
 from ilcframe.wholearm.mechanics.kinematics import grasp_matrix, normal_jacobians
 from ilcframe.wholearm.mechanics.layout import ObjectLayout, RigLayout
 
@@ -140,8 +140,3 @@ def object_point_wrench(points: np.ndarray, forces: np.ndarray, origin: np.ndarr
     points = np.asarray(points, dtype=float).reshape(-1, 2)
     forces = np.asarray(forces, dtype=float).reshape(-1, 2)
     return np.r_[forces.sum(axis=0), np.sum(cross2(points - origin, forces))]
-
-
-def world_com(obj: ObjectLayout, pose: np.ndarray) -> np.ndarray:
-    """Object centre of mass in the world (2,)."""
-    return transform(obj.com[None, :], pose)[0]

@@ -9,12 +9,14 @@ from the vertical until they touch it (:func:`ilcframe.wholearm.mechanics.grasp.
 from __future__ import annotations
 
 import dataclasses
+import warnings
 from dataclasses import dataclass, field
 
+from ilcframe.config.sections import ranged
 from ilcframe.experiment import check
+from ilcframe.wholearm.mechanics.layout import FINGERS
 from ilcframe.wholearm.mechanics.modes import TIE_BREAKS
 
-FINGER_INDEX = {"left": 0, "right": 1}
 #: the planner's own tie-break: "search" (on a tie the planner draws either finger)
 PLANNER_ONLY_TIE_BREAKS = ("search",)
 #: tie-break strategies of eqs. 4-5 the planner accepts: the mechanics module's and the planner's own
@@ -35,13 +37,20 @@ class GraspConfig:
 class GoalConfig(GraspConfig):
     """G_goal: the object resting on ``rest_edge`` at ``x_m``, then turned by ``tilt_deg`` about one end of
     that edge (CCW > 0 about the edge's first vertex, CW < 0 about its second: the vertex that stays on the
-    floor), within tolerances; optionally a minimum number of control-mode swaps on the way."""
+    floor), within tolerances; optionally a minimum number of control-mode swaps on the way.
+
+    ``min_mode_switches`` is the deprecated name of ``min_swaps``, read for one release: its value becomes
+    ``min_swaps`` (and ``min_mode_switches`` None) with a ``FutureWarning``; the two set to different values are
+    a ConfigError. :class:`TaskConfig` turns a ``min_swaps`` left null into 0."""
 
     tilt_deg: float = 0.0
     tol_position_m: float = 0.005
     tol_orientation_deg: float = 2.0
-    #: the path must swap the fingers' control modes at least this often (the task's learning needs a swap)
-    min_mode_switches: int = 0
+    #: the path must swap the fingers' control modes at least this often (the task's learning needs a swap);
+    #: null (the default): none required, unless the deprecated ``min_mode_switches`` is set
+    min_swaps: int | None = None
+    #: deprecated name of ``min_swaps``; removed in the next release
+    min_mode_switches: int | None = None
 
     def __post_init__(self) -> None:
         check(self.tol_position_m > 0, "tol_position_m", f"must be > 0, got {self.tol_position_m}")
@@ -50,7 +59,23 @@ class GoalConfig(GraspConfig):
             "tol_orientation_deg",
             f"must be > 0, got {self.tol_orientation_deg}",
         )
-        check(self.min_mode_switches >= 0, "min_mode_switches", "must be >= 0")
+        if self.min_mode_switches is not None:
+            check(
+                self.min_swaps is None or self.min_swaps == self.min_mode_switches,
+                "min_mode_switches",
+                f"is the deprecated name of goal.min_swaps, and the two are set to different values "
+                f"({self.min_mode_switches} and {self.min_swaps}; the task file may set goal.min_swaps)",
+                "goal.min_swaps alone: set or override goal.min_swaps instead",
+            )
+            warnings.warn(
+                f"task config key goal.min_mode_switches is deprecated: rename it to goal.min_swaps (read as "
+                f"goal.min_swaps = {self.min_mode_switches})",
+                FutureWarning,
+                stacklevel=1,  # the config key is the user's, no caller's line: point here
+            )
+            object.__setattr__(self, "min_swaps", self.min_mode_switches)
+            object.__setattr__(self, "min_mode_switches", None)
+        check(self.min_swaps is None or self.min_swaps >= 0, "min_swaps", f"must be >= 0, got {self.min_swaps}")
         check(-90 < self.tilt_deg < 90, "tilt_deg", f"must be in (-90, 90), got {self.tilt_deg}")
 
 
@@ -69,11 +94,13 @@ class TaskConfig:
     dt_s: float = 0.01
 
     def __post_init__(self) -> None:
+        if self.goal.min_swaps is None:
+            object.__setattr__(self, "goal", dataclasses.replace(self.goal, min_swaps=0))
         check(
-            self.initial_velocity_finger in FINGER_INDEX,
+            self.initial_velocity_finger in FINGERS,
             "initial_velocity_finger",
             repr(self.initial_velocity_finger),
-            "left, right",
+            ", ".join(FINGERS),
         )
         check(self.duration_s > 0, "duration_s", f"must be > 0, got {self.duration_s}")
         check(0 < self.dt_s < self.duration_s, "dt_s", f"must be in (0, duration_s), got {self.dt_s}")
@@ -104,7 +131,7 @@ class MultiSwapConfig:
 class SearchConfig:
     """Phase 1: the randomized subgoal network (seeded, budgeted)."""
 
-    seed: int = 0
+    seed: int = ranged(0, ge=0)
     max_subgoals: int = 400
     max_expansions: int = 3000
     max_time_s: float = 30.0
@@ -117,10 +144,10 @@ class SearchConfig:
     #: probability of expanding the subgoal nearest the goal instead of a uniformly drawn one
     goal_bias: float = 0.2
     #: the goal-biased pool ranks a subgoal by its goal distance + this x the control-mode swaps it still lacks
-    #: (``goal.min_mode_switches``): with 0, subgoals at the goal pose with too few swaps fill the pool
+    #: (``goal.min_swaps``): with 0, subgoals at the goal pose with too few swaps fill the pool
     swap_weight: float = 0.0
     #: how a uniform expansion picks its subgoal: "subgoal" (every subgoal alike) or "cell" (a cell of the object
-    #: pose grid alike, then a subgoal in it: dense clusters no longer take most of the expansions)
+    #: pose grid alike, then a subgoal in it, so that dense clusters do not take most of the expansions)
     selection: str = "cell"
     #: the cells of ``selection: cell``: object x and y in steps of ``cell_mm``, orientation of ``cell_deg``
     cell_mm: float = 20.0
@@ -137,7 +164,7 @@ class SearchConfig:
     #: a new contact is an overlap deeper than this (m); the motion stops just before it
     penetration_tol_m: float = 1e-5
     #: a configuration within this (max-norm of q) of a subgoal with the same contact state is a duplicate
-    duplicate_tol: float = 1e-4
+    duplicate_tol: float = ranged(1e-4, ge=0)
     #: attempts to find a startable motion from one drawn subgoal
     tries_per_expansion: int = 8
     #: also draw 3-contact torque-held motions (the torque finger's exact equilibrium torque selects the
@@ -158,14 +185,14 @@ class SearchConfig:
     sim_move_max_deg: float = 10.0
     #: simulated transitions: settle within this after the move, else rejected
     sim_max_settle_s: float = 1.5
-    #: the settings of a task asking for several swaps
+    #: the settings of a task asking for several control-mode swaps
     multi_swap: MultiSwapConfig = field(default_factory=MultiSwapConfig)
 
-    def for_task(self, min_mode_switches: int) -> SearchConfig:
-        """These settings for a task asking for ``min_mode_switches`` swaps (``multi_swap`` applied if it asks
-        for at least ``multi_swap.min_swaps``)."""
+    def for_task(self, min_swaps: int) -> SearchConfig:
+        """These settings for a task asking for ``min_swaps`` control-mode swaps (``multi_swap`` applied if it
+        asks for at least ``multi_swap.min_swaps``)."""
         m = self.multi_swap
-        if min_mode_switches < m.min_swaps:
+        if min_swaps < m.min_swaps:
             return self
         return dataclasses.replace(self, tie_break=m.ties, restart_subgoals=m.restart_every)
 
@@ -209,7 +236,7 @@ class SearchConfig:
 class ReferenceConfig:
     """Phase 2: timing of the velocity finger's quintics, torque references, manipulation modes."""
 
-    #: the new velocity finger stays still this long after each switch (and at the start)
+    #: the new velocity finger stays still this long after each control-mode swap (and at the start)
     hold_after_switch_s: float = 0.25
     #: the plan ends with the object at rest this long
     final_hold_s: float = 0.2
@@ -237,7 +264,7 @@ class ReferenceConfig:
     #: the planned direction and the environment and the velocity finger hold it without the torque finger
     prefer_caging: bool = True
     #: a rotation slower than this (rad/s) does not count as gravity-driven turning
-    caging_min_rate_radps: float = 0.05
+    caging_min_rate_radps: float = ranged(0.05, ge=0)
     #: shorter caging stretches (s) stay quasi-static
     caging_min_s: float = 0.1
 

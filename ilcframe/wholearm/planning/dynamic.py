@@ -8,8 +8,8 @@ eqs. 1-3: the planner predicts it with the rig simulator itself
 (:class:`~ilcframe.wholearm.sim.rig.WholeArmRig` built from the planner's own rig and object layouts, the
 look-ahead the rig was made for).
 
-A :class:`SimAction` from subgoal q0: the velocity finger V holds still for ``hold_s`` (the switch settles),
-then follows a rest-to-rest quintic of ``dtheta`` over ``move_s`` and holds; the torque finger T applies the
+A :class:`SimAction` from subgoal q0: the velocity finger V holds still for ``hold_s`` (a control-mode swap
+settles), then follows a rest-to-rest quintic of ``dtheta`` over ``move_s`` and holds; the torque finger T applies the
 constant torque ``tau`` throughout (the paper holds the torque constant in and shortly before dynamic parts).
 The simulation runs on the plan's time grid until the object and the fingers are at rest (``settle_window_s``
 below the speed limits) or ``max_settle_s`` after the motion; the recorded samples become the references of
@@ -27,6 +27,8 @@ import numpy as np
 
 from ilcframe.errors import GeometryError, JointLimitError
 from ilcframe.trajectories import concatenate, hold, quintic
+from ilcframe.wholearm.mechanics.layout import FINGERS
+from ilcframe.wholearm.mechanics.modes import ControlMode
 from ilcframe.wholearm.planning.features import Feature, join, split
 from ilcframe.wholearm.planning.mechanics import Features, Mechanics
 from ilcframe.wholearm.sim.motor import FingerCommand
@@ -138,8 +140,8 @@ class TransitionSimulator:
         window = max(1, round(s.settle_window_s / s.dt))
         for k in range(1, n_max):
             cmds = [FingerCommand(), FingerCommand()]
-            cmds[V] = FingerCommand("velocity", float(th_cmd[k - 1]), float(thd_cmd[k - 1]))
-            cmds[T] = FingerCommand("torque", tau_ff=float(action.tau))
+            cmds[V] = FingerCommand(ControlMode.VELOCITY, float(th_cmd[k - 1]), float(thd_cmd[k - 1]))
+            cmds[T] = FingerCommand(ControlMode.TORQUE, tau_ff=float(action.tau))
             self.rig.step(s.dt, cmds)
             st = self.rig.state(with_contacts=False)
             q = join(st.theta, st.pose)
@@ -152,7 +154,7 @@ class TransitionSimulator:
                 lim = self.limits[f]
                 if lim is not None and not lim[0] + 1e-3 < q[f] < lim[1] - 1e-3:
                     return self._failed(
-                        action, S, q0, "joint_limit", f"finger {('left', 'right')[f]} at its stop"
+                        action, S, q0, "joint_limit", f"finger {FINGERS[f]} at its stop"
                     )
             slow = bool(
                 np.hypot(*st.twist[:2]) < s.settle_speed_mps

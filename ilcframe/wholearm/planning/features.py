@@ -32,10 +32,8 @@ import numpy as np
 
 from ilcframe.wholearm.mechanics.contacts import Contact
 from ilcframe.wholearm.mechanics.geometry import cross2, outward_normals, rot, separation, transform
-from ilcframe.wholearm.mechanics.layout import ObjectLayout, RigLayout
+from ilcframe.wholearm.mechanics.layout import FINGERS, ObjectLayout, RigLayout
 from ilcframe.wholearm.mechanics.scene import finger_polygon
-
-FINGERS = ("left", "right")
 
 
 def split(q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -107,11 +105,6 @@ class Geometry:
     def object_polygon(self, q: np.ndarray) -> np.ndarray:
         return self._polygons(q)[0].copy()
 
-    def body_polygon(self, body: str, finger: int | None, q: np.ndarray) -> np.ndarray:
-        if finger is None:
-            return self.env[body]
-        return self._polygons(q)[1 + finger].copy()
-
     def _vertex_edge(self, f: Feature, q: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
         """(vertex p (2,), edge start a (2,), outward edge normal n_e (2,), edge length)."""
         polys = self._polygons(q)
@@ -156,7 +149,7 @@ class Geometry:
         the planner can choose on which edge the contact continues."""
         obj, fl, fr = self._polygons(q)
         bodies = [(name, None, poly) for name, poly in self.env.items()]
-        bodies += [("left", 0, fl), ("right", 1, fr)]
+        bodies += [(name, f, poly) for f, (name, poly) in enumerate(zip(FINGERS, (fl, fr)))]
         out = []
         for name, finger, poly in bodies:
             for owner, vp, ep in (("object", obj, poly), ("other", poly, obj)):

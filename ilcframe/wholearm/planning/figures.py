@@ -9,7 +9,7 @@
   with its number, time, and which finger is velocity-controlled (theta_V).
 - ``torque_range.png`` (Fig. 8): per finger, while it is torque-controlled, its torque range (hatched), the
   trial-1 (solid red) and trial-2 (dashed) reference torques, the manipulation modes as coloured bands,
-  control- mode switches (black dashed) and manipulation-mode switches (grey dotted) as vertical lines; below,
+  control-mode swaps (black dashed) and manipulation-mode changes (grey dotted) as vertical lines; below,
   the desired object pose.
 
 Everything draws on its own Agg canvas (no pyplot state).
@@ -24,14 +24,14 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
 from ilcframe.wholearm.draw import FINGER_COLOURS, draw_scene
-from ilcframe.wholearm.mechanics.layout import object_layout, rig_layout
+from ilcframe.wholearm.mechanics.layout import FINGERS, object_layout, rig_layout
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 from ilcframe.wholearm.mechanics.scene import scene_of
 from ilcframe.wholearm.planning.features import Geometry
-from ilcframe.wholearm.planning.manipulation_modes import MANIPULATION_MODES
 from ilcframe.wholearm.planning.plan_file import PlanBundle, features_from_rows
 
-FINGERS = ("left", "right")
-MODE_COLOURS = dict(zip(MANIPULATION_MODES, ("#dfeedd", "#f6d3c9", "#d6def4")))
+#: the band colour of each manipulation mode, by label
+MODE_COLOURS = dict(zip(ManipulationMode.labels(), ("#dfeedd", "#f6d3c9", "#d6def4")))
 EVENT_MARKERS = {
     "contact_made": "o",
     "slide_off": "s",
@@ -135,7 +135,7 @@ def torque_range_figure(bundle: PlanBundle, path: Path) -> Path:
     names = plan.mode_names()
     fig = _canvas(9.0, 8.0)
     axes = [fig.add_subplot(3, 1, k + 1) for k in range(3)]
-    mode_switch = t[1:][plan.manipulation_mode[1:] != plan.manipulation_mode[:-1]]
+    mode_changes = t[1:][plan.manipulation_mode[1:] != plan.manipulation_mode[:-1]]
     for f in (0, 1):
         ax = axes[f]
         on = plan.torque_finger == f
@@ -159,7 +159,7 @@ def torque_range_figure(bundle: PlanBundle, path: Path) -> Path:
         ax.plot(t, np.where(on, plan.tau_trial2, np.nan), color="tab:red", lw=1.0, ls="--", label="trial 2")
         for ts in plan.switch_times:
             ax.axvline(ts, color="k", ls="--", lw=0.9)
-        for ts in mode_switch:
+        for ts in mode_changes:
             ax.axvline(ts, color="0.5", ls=":", lw=0.9)
         vals = np.r_[plan.tau_trial1[on], plan.tau_trial2[on], lo[np.isfinite(lo)], hi[np.isfinite(hi)]]
         if vals.size:

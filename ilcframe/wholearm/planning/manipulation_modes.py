@@ -1,4 +1,5 @@
-"""Manipulation modes along a plan and the reference torques of trials 1 and 2 (SPEC §1 "Manipulation modes").
+"""Manipulation modes along a plan and the reference torques of trials 1 and 2 (SPEC §1 "Manipulation modes";
+the modes are :class:`~ilcframe.wholearm.mechanics.modes.ManipulationMode`).
 
 Per sample, for the torque-controlled finger T with range [tau_min, tau_max] and pushing sign s (+1 if a
 larger torque presses its contacts harder), its *releasing end* r = tau_min if s > 0 else tau_max and its
@@ -14,8 +15,7 @@ larger torque presses its contacts harder), its *releasing end* r = tau_min if s
 - **caging**: a simulated release (its constant torque; tau_2 = c - s offset), or, with ``prefer_caging``, a
   quasi-static sample where the object touches the environment at a single vertex, gravity turns it about that
   vertex in the planned direction (|phidot| >= ``caging_min_rate_radps``) and the environment plus the
-  velocity
-  finger hold it without the torque finger (eq. 2 with the torque finger's contacts removed is feasible): the
+  velocity finger hold it without the torque finger (eq. 2 with the torque finger's contacts removed is feasible): the
   torque finger then only confines it, tau_1 = r - s ``caging_margin_Nm`` (below tau_min for s > 0),
   tau_2 = r - 2 s ``caging_margin_Nm``. Stretches shorter than ``caging_min_s`` stay quasi-static.
 """
@@ -25,6 +25,7 @@ from __future__ import annotations
 import numpy as np
 
 from ilcframe.wholearm.mechanics.geometry import cross2
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 from ilcframe.wholearm.mechanics.statics import object_gravity_wrench
 from ilcframe.wholearm.planning.config import ReferenceConfig
 from ilcframe.wholearm.planning.dynamic import SimMotion
@@ -32,8 +33,6 @@ from ilcframe.wholearm.planning.mechanics import Mechanics
 from ilcframe.wholearm.planning.references import Samples
 from ilcframe.wholearm.planning.sequence import Sequence
 
-MANIPULATION_MODES = ("quasi-static", "dynamic", "caging")
-QUASI_STATIC, DYNAMIC, CAGING = 0, 1, 2
 #: two trial torques closer than this (N m) come from a (nearly) degenerate range: trial 2 is offset instead
 NARROW_NM = 1e-3
 
@@ -87,11 +86,12 @@ def caging_possible(mech: Mechanics, seq: Sequence, smp: Samples, i: int, min_ra
 def assign_modes(
     mech: Mechanics, seq: Sequence, smp: Samples, cfg: ReferenceConfig
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(mode (N,) int8 into MANIPULATION_MODES, tau_ref_1 (N,), tau_ref_2 (N,)) of the torque finger."""
+    """(mode (N,) int8, a :class:`ManipulationMode` per sample, tau_ref_1 (N,), tau_ref_2 (N,)) of the torque
+    finger."""
     N = len(smp.t)
     lo, hi = smp.tau_range[:, 0], smp.tau_range[:, 1]
     s = smp.push_sign
-    mode = np.zeros(N, dtype=np.int8)
+    mode = np.full(N, ManipulationMode.QUASI_STATIC, dtype=np.int8)
     tau1 = _fill_gaps(_line(lo, hi, s, cfg.trial1_fraction, cfg.width_cap_Nm))
     tau2 = _fill_gaps(_line(lo, hi, s, cfg.trial2_fraction, cfg.width_cap_Nm))
     narrow = np.abs(tau2 - tau1) < NARROW_NM
@@ -103,7 +103,7 @@ def assign_modes(
         m: SimMotion = seq.path[seq.runs[p.run].edges[0]].motion
         idx = np.arange(p.i0, p.i0 + p.n)
         c, sg = m.action.tau, float(s[idx[0]])
-        mode[idx] = DYNAMIC if p.kind == "dynamic" else CAGING
+        mode[idx] = ManipulationMode.DYNAMIC if p.kind == "dynamic" else ManipulationMode.CAGING
         tau1[idx] = c
         tau2[idx] = c + (sg if p.kind == "dynamic" else -sg) * cfg.trial2_offset_Nm
         if p.kind == "dynamic":
@@ -116,8 +116,8 @@ def assign_modes(
 def _lead_window(
     smp: Samples, mode, tau1, tau2, i_dyn: int, c: float, sg: float, cfg: ReferenceConfig
 ) -> None:
-    """Hold the push's constant torque before it, back to ``dynamic_lead_s`` or to a switch / an earlier
-    simulated part / a sample where the constant would be on the releasing side of the range."""
+    """Hold the push's constant torque before it, back to ``dynamic_lead_s`` or to a control-mode swap / an
+    earlier simulated part / a sample where the constant would be on the releasing side of the range."""
     V = smp.V[i_dyn]
     n = round(cfg.dynamic_lead_s / (smp.t[1] - smp.t[0]))
     for i in range(i_dyn - 1, max(-1, i_dyn - 1 - n), -1):
@@ -133,7 +133,7 @@ def _lead_window(
             break
         tau1[i] = c
         tau2[i] = c + sg * cfg.trial2_offset_Nm
-        mode[i] = DYNAMIC if sg * (c - push) > 0 else QUASI_STATIC
+        mode[i] = ManipulationMode.DYNAMIC if sg * (c - push) > 0 else ManipulationMode.QUASI_STATIC
 
 
 def _quasi_static_caging(
@@ -141,7 +141,8 @@ def _quasi_static_caging(
 ):
     ok = np.array(
         [
-            mode[i] == QUASI_STATIC and caging_possible(mech, seq, smp, i, cfg.caging_min_rate_radps)
+            mode[i] == ManipulationMode.QUASI_STATIC
+            and caging_possible(mech, seq, smp, i, cfg.caging_min_rate_radps)
             for i in range(len(smp.t))
         ]
     )
@@ -158,7 +159,7 @@ def _quasi_static_caging(
             idx = np.arange(i, j)
             lo, hi, s = smp.tau_range[idx, 0], smp.tau_range[idx, 1], smp.push_sign[idx]
             release = np.where(s > 0, lo, hi)
-            mode[idx] = CAGING
+            mode[idx] = ManipulationMode.CAGING
             tau1[idx] = release - s * cfg.caging_margin_Nm
             tau2[idx] = release - 2 * s * cfg.caging_margin_Nm
         i = j

@@ -44,6 +44,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ilcframe.errors import SingularContactError
+from ilcframe.wholearm.mechanics.layout import FINGERS
 from ilcframe.wholearm.planning.mechanics import Features, Mechanics
 
 BLOCKING_EVENTS = ("joint_limit", "links_collide", "singular", "unstable")
@@ -130,7 +131,7 @@ class Follower:
         for f in (0, 1):
             lim = self.limits[f]
             if lim is not None and not lim[0] <= q[f] <= lim[1]:
-                return "joint_limit", f"finger {('left', 'right')[f]} at {np.rad2deg(q[f]):.1f} deg"
+                return "joint_limit", f"finger {FINGERS[f]} at {np.rad2deg(q[f]):.1f} deg"
         m = self.s.edge_margin_m
         for feat in k.S:
             s = self.m.geo.edge_position(feat, q)
@@ -148,7 +149,7 @@ class Follower:
     def check_equilibrium(self, k: Kept, q: np.ndarray) -> tuple[str, str]:
         """Kinematic: eq. 1 determined and the torque range non-empty; torque-held: the unique equilibrium has
         compressive forces, a torque within the limit and is stable."""
-        fname = ("left", "right")[k.T]
+        fname = FINGERS[k.T]
         if k.tau is None:
             try:
                 sol = self.m.rates(k.S, q, k.V)

@@ -1,5 +1,4 @@
-"""Open-loop execution of a plan in the Pymunk rig: the check that a plan is executable (issue 4
-"Validation").
+"""Open-loop execution of a plan in the Pymunk rig: the check that a plan is executable.
 
 Trial-1 conditions of SPEC §1 without learning: at every sample t_i the velocity finger
 (``plan.velocity_finger``) runs eq. 6 with zero feedforward on (``theta_v``, ``thetadot_v``) and the other
@@ -20,8 +19,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from ilcframe.wholearm.mechanics.layout import ObjectLayout, RigLayout
+from ilcframe.wholearm.mechanics.modes import ControlMode, ManipulationMode
 from ilcframe.wholearm.planning.features import Geometry, join
-from ilcframe.wholearm.planning.manipulation_modes import QUASI_STATIC
 from ilcframe.wholearm.planning.plan_file import PlanBundle, features_from_rows
 from ilcframe.wholearm.sim.motor import FingerCommand
 from ilcframe.wholearm.sim.rig import WholeArmRig
@@ -72,8 +71,8 @@ def run_open_loop(
     for i in range(N - 1):
         V = int(plan.velocity_finger[i])
         cmds = [FingerCommand(), FingerCommand()]
-        cmds[V] = FingerCommand("velocity", float(plan.theta_v[i]), float(plan.thetadot_v[i]))
-        cmds[1 - V] = FingerCommand("torque", tau_ff=float(tau[i]))
+        cmds[V] = FingerCommand(ControlMode.VELOCITY, float(plan.theta_v[i]), float(plan.thetadot_v[i]))
+        cmds[1 - V] = FingerCommand(ControlMode.TORQUE, tau_ff=float(tau[i]))
         sim.step(dt, cmds)
         st = sim.state(with_contacts=False)
         pose[i + 1], theta[i + 1] = st.pose, st.theta
@@ -94,7 +93,7 @@ def evaluate(
     geo = Geometry(rig, obj)
     kept = [features_from_rows(s.get("kept_features")) for s in bundle.info["subgoals"]]
     edge = bundle.details["edge"].astype(int)
-    qs = plan.manipulation_mode == QUASI_STATIC
+    qs = plan.manipulation_mode == ManipulationMode.QUASI_STATIC
     ok = []
     for i in np.flatnonzero(qs):
         feats = kept[int(edge[i])]

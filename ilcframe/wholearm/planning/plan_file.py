@@ -7,6 +7,12 @@ contact-state sequence, the search statistics, the npz's SHA-256) and ``<stem>.n
 :func:`load_plan` refuses, with :class:`~ilcframe.errors.PlanMismatchError`, a plan made for another rig or
 object configuration than the one given (the hash is the SHA-256 of the validated config as canonical JSON, so
 defaults spelled out or left implicit hash alike), naming the differing keys.
+
+The manipulation modes are stored as :class:`~ilcframe.wholearm.mechanics.modes.ManipulationMode` ints and the
+fingers as 0 left / 1 right, with their names in ``mode_names`` and ``finger_names``; a file whose names differ
+from this ilcframe's is refused. A file that names the control-mode swaps ``n_switches``, ``switch_subgoals`` and
+``task.goal.min_mode_switches`` is read with those keys named ``n_swaps``, ``swap_subgoals`` and
+``task.goal.min_swaps`` (:data:`RENAMED_INFO_KEYS`).
 """
 
 from __future__ import annotations
@@ -15,8 +21,6 @@ import dataclasses
 import hashlib
 import io
 import json
-import os
-import tempfile
 import zipfile
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -26,13 +30,19 @@ import numpy as np
 
 from ilcframe.errors import DamagedFileError, MissingFileError, PlanMismatchError
 from ilcframe.experiment import typed_section
-from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
+from ilcframe.rundir.atomic import write_bytes_atomic
+from ilcframe.wholearm.mechanics.layout import FINGERS, ObjectConfig, RigConfig
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 from ilcframe.wholearm.planning.features import Feature
-from ilcframe.wholearm.planning.manipulation_modes import MANIPULATION_MODES
 
 PLAN_FORMAT = "ilcframe.plan"
 PLAN_VERSION = 1
-FINGER_NAMES = ("left", "right")
+#: keys that plan files may hold under another name: (path in the JSON object) -> the key's name in this ilcframe
+RENAMED_INFO_KEYS = {
+    ("n_switches",): "n_swaps",
+    ("switch_subgoals",): "swap_subgoals",
+    ("task", "goal", "min_mode_switches"): "min_swaps",
+}
 
 
 @dataclass(frozen=True)
@@ -46,9 +56,11 @@ class Plan:
         every sample, so the gradient law's first difference exists);
     tau_range (N, 2) N m: [tau_min, tau_max] of the torque finger (eqs. 2-3); NaN where no quasi-static range
         exists (inside some dynamic/caging parts);
-    manipulation_mode (N,) int8: index into :data:`MANIPULATION_MODES` ("quasi-static", "dynamic", "caging");
+    manipulation_mode (N,) int8: a :class:`~ilcframe.wholearm.mechanics.modes.ManipulationMode` (0 quasi-static,
+        1 dynamic, 2 caging);
     object_pose (N, 3): desired object pose (x m, y m, phi rad) of the object frame;
-    switch_times (K,) s: times at which the velocity finger changes (the first sample of the new assignment).
+    switch_times (K,) s: times of the control-mode swaps, where the velocity finger changes (the first sample of
+        the new assignment).
     """
 
     t: np.ndarray
@@ -86,7 +98,7 @@ class Plan:
 
     def mode_names(self) -> np.ndarray:
         """(N,) the manipulation mode of each sample by name."""
-        return np.array(MANIPULATION_MODES, dtype=object)[self.manipulation_mode]
+        return np.array(ManipulationMode.labels(), dtype=object)[self.manipulation_mode]
 
 
 @dataclass
@@ -150,20 +162,6 @@ def _paths(stem: str | Path) -> tuple[Path, Path]:
     return stem.with_suffix(".json"), stem.with_suffix(".npz")
 
 
-def _atomic_write(path: Path, data: bytes) -> None:
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=path.name + ".", suffix=".partial")
-    try:
-        with os.fdopen(fd, "wb") as fh:
-            fh.write(data)
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
 def save_plan(bundle: PlanBundle, stem: str | Path) -> tuple[Path, Path]:
     """Write ``<stem>.npz`` then ``<stem>.json`` (each atomically); returns their paths."""
     jpath, npath = _paths(stem)
@@ -172,18 +170,19 @@ def save_plan(bundle: PlanBundle, stem: str | Path) -> tuple[Path, Path]:
     buf = io.BytesIO()
     np.savez_compressed(buf, **arrays)
     blob = buf.getvalue()
-    _atomic_write(npath, blob)
+    npath.parent.mkdir(parents=True, exist_ok=True)
+    write_bytes_atomic(npath, blob)
     meta = {
         "format": PLAN_FORMAT,
         "version": PLAN_VERSION,
         "npz": npath.name,
         "npz_sha256": hashlib.sha256(blob).hexdigest(),
         "arrays": {k: list(v.shape) for k, v in arrays.items()},
-        "mode_names": list(MANIPULATION_MODES),
-        "finger_names": list(FINGER_NAMES),
+        "mode_names": list(ManipulationMode.labels()),
+        "finger_names": list(FINGERS),
         **bundle.info,
     }
-    _atomic_write(jpath, (json.dumps(meta, indent=1, default=_json_default) + "\n").encode())
+    write_bytes_atomic(jpath, (json.dumps(meta, indent=1, default=_json_default) + "\n").encode())
     return jpath, npath
 
 
@@ -216,7 +215,8 @@ def _json_default(x: Any) -> Any:
 
 
 def read_info(stem: str | Path) -> dict[str, Any]:
-    """The JSON half of a plan file (no checks beyond the format)."""
+    """The JSON half of a plan file, its keys named as this ilcframe names them (:data:`RENAMED_INFO_KEYS`); no
+    checks beyond the format and the mode and finger names."""
     jpath, _ = _paths(stem)
     if not jpath.is_file():
         raise MissingFileError(
@@ -240,6 +240,25 @@ def read_info(stem: str | Path) -> dict[str, Any]:
         if not isinstance(info.get(key), kind):
             raise DamagedFileError(f"plan file {jpath} is damaged: '{key}' should be a JSON "
                                    f"{'string' if kind is str else 'object'}, got {info.get(key)!r:.60}")
+    for key, names in (("mode_names", ManipulationMode.labels()), ("finger_names", FINGERS)):
+        if key in info and info[key] != list(names):
+            raise PlanMismatchError(
+                f"plan file {jpath} numbers its {key.split('_')[0]}s {info[key]!r:.80}, this ilcframe numbers them "
+                f"{list(names)}; re-plan with `python -m ilcframe.plan task=...`"
+            )
+    return _renamed(info)
+
+
+def _renamed(info: dict[str, Any]) -> dict[str, Any]:
+    """``info`` with the keys of :data:`RENAMED_INFO_KEYS` under their names (where the new name is not set)."""
+    for path, name in RENAMED_INFO_KEYS.items():
+        parent: Any = info
+        for k in path[:-1]:
+            parent = parent.get(k) if isinstance(parent, dict) else None
+        if isinstance(parent, dict) and path[-1] in parent:
+            value = parent.pop(path[-1])
+            if parent.get(name) is None:
+                parent[name] = value
     return info
 
 

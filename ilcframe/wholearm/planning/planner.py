@@ -21,9 +21,10 @@ from typing import Any
 
 import numpy as np
 
+from ilcframe.config.validate_only import expensive_stage
 from ilcframe.errors import ConfigError
-from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
-from ilcframe.wholearm.planning.config import FINGER_INDEX, PLANNER_ONLY_TIE_BREAKS, PlannerConfig, TaskConfig
+from ilcframe.wholearm.mechanics.layout import FINGERS, ObjectConfig, RigConfig
+from ilcframe.wholearm.planning.config import PLANNER_ONLY_TIE_BREAKS, PlannerConfig, TaskConfig
 from ilcframe.wholearm.planning.dynamic import SimMotion
 from ilcframe.wholearm.planning.manipulation_modes import assign_modes
 from ilcframe.wholearm.planning.mechanics import Mechanics
@@ -51,7 +52,7 @@ def search(setup: TaskSetup, cfg: PlannerConfig, mech: Mechanics | None = None) 
     mech = mech or mechanics_for(setup, cfg)
     g = setup.task.goal
     goal = GoalTest(setup.goal_pose, g.tol_position_m, np.deg2rad(g.tol_orientation_deg))
-    if goal(setup.q_init) <= 1.0 and g.min_mode_switches == 0:
+    if goal(setup.q_init) <= 1.0 and g.min_swaps == 0:
         raise ConfigError(
             "task.goal",
             "G_init already lies within the goal tolerance: there is nothing to plan",
@@ -67,11 +68,12 @@ def search(setup: TaskSetup, cfg: PlannerConfig, mech: Mechanics | None = None) 
         mech,
         cfg.search,
         goal,
-        g.min_mode_switches,
+        g.min_swaps,
         dt=setup.task.dt_s,
         hold_s=cfg.reference.hold_after_switch_s,
         accept=fits,
     )
+    expensive_stage("the whole-arm planner's search")  # every check is behind us (validation-only builds stop)
     return s.run(setup.q_init, setup.V0)
 
 
@@ -99,14 +101,14 @@ def plan_task(
         "subgoal_q": np.array([s.q for s in seq.path]),
     }
     log.info(
-        "plan for task %s: %d subgoals on the path, %d switches", task.name, len(seq.path), seq.n_switches
+        "plan for task %s: %d subgoals on the path, %d control-mode swaps", task.name, len(seq.path), seq.n_swaps
     )
     return PlanBundle(plan, info, details)
 
 
 def make_plan(smp: Samples, mode: np.ndarray, tau1: np.ndarray, tau2: np.ndarray) -> Plan:
     V = smp.V.astype(np.int8)
-    switches = np.flatnonzero(np.diff(V) != 0) + 1
+    swaps = np.flatnonzero(np.diff(V) != 0) + 1  # the first sample of each new velocity finger
     return Plan(
         t=smp.t,
         velocity_finger=V,
@@ -117,7 +119,7 @@ def make_plan(smp: Samples, mode: np.ndarray, tau1: np.ndarray, tau2: np.ndarray
         tau_range=smp.tau_range,
         manipulation_mode=mode.astype(np.int8),
         object_pose=smp.q[:, 2:5].copy(),
-        switch_times=smp.t[switches],
+        switch_times=smp.t[swaps],
     )
 
 
@@ -131,7 +133,7 @@ def plan_info(
         entry = {
             "network_index": s.index,
             "event": s.event,
-            "velocity_finger": ("left", "right")[s.velocity_finger],
+            "velocity_finger": FINGERS[s.velocity_finger],
             "q": s.q.tolist(),
             "time_s": float(smp.subgoal_time[k]),
             "contacts": [f.label() for f in s.touching],
@@ -157,10 +159,10 @@ def plan_info(
         "object_hash": config_hash(setup.obj_cfg, ObjectConfig),
         "seed": cfg.search.seed,
         "goal_pose": setup.goal_pose.tolist(),
-        "initial_velocity_finger": next(k for k, v in FINGER_INDEX.items() if v == setup.V0),
+        "initial_velocity_finger": FINGERS[setup.V0],
         "subgoals": subgoals,
-        "switch_subgoals": seq.switch_subgoals(),
-        "n_switches": seq.n_switches,
+        "swap_subgoals": seq.swap_subgoals(),
+        "n_swaps": seq.n_swaps,
         "search": {
             "subgoals": len(net.subgoals),
             "trees": net.trees,

@@ -3,10 +3,10 @@
 Timeline (all boundaries on the grid t_i = i dt, i = 0..N-1, N = round(T / dt) + 1; 602 samples for the
 paper's T = 6.01 s at dt = 0.01 s):
 
-    [hold]  run 1  [hold if the velocity finger switched]  run 2  ...  run R  [final hold]
+    [hold]  run 1  [hold after a control-mode swap]  run 2  ...  run R  [final hold]
 
-- a *hold* keeps everything still: the start, ``hold_after_switch_s`` after each switch (the new velocity
-  finger stays still so the switch settles), and ``final_hold_s`` at the end;
+- a *hold* keeps everything still: the start, ``hold_after_switch_s`` after each control-mode swap (the new
+  velocity finger stays still so the swap settles), and ``final_hold_s`` at the end;
 - a *quasi-static run* moves the velocity finger along one rest-to-rest quintic (zero velocity and
   acceleration at both ends) from its angle at the run's first subgoal to its angle at the last; the runs
   share the time left by the holds and the simulated runs in proportion to their cost
@@ -88,7 +88,7 @@ def _layout(seq: Sequence, dt: float, cfg: ReferenceConfig) -> list[tuple[str, i
     spec: list[tuple[str, int, int | None]] = []
     for r, run in enumerate(seq.runs):
         sim = isinstance(seq.path[run.edges[0]].motion, SimMotion)
-        if (r == 0 or run.switch) and not sim:  # a simulated run starts with its own hold
+        if (r == 0 or run.swap) and not sim:  # a simulated run starts with its own hold
             spec.append(("hold", r, n_hold))
         if sim:
             m = seq.path[run.edges[0]].motion

@@ -1,7 +1,7 @@
 """The contact-state sequence of a plan: the path through the network, cut into runs of one velocity finger.
 
 SPEC §1 "Planner": the control modes between consecutive subgoals are those the rank rule (eqs. 4-5) gave each
-motion; a *mode switch* is a subgoal where the velocity finger changes. Phase 2 gives the velocity finger one
+motion; a *control-mode swap* is a subgoal where the velocity finger changes. Phase 2 gives the velocity finger one
 rest-to-rest quintic per *run*: the longest stretch of consecutive quasi-static motions with the same velocity
 finger and the same direction of theta_V (a reversal also needs a stop). A simulated transition (dynamic push
 or caging release) is a run of its own with the timing of its simulation.
@@ -17,8 +17,6 @@ from ilcframe.wholearm.planning.dynamic import SimMotion
 from ilcframe.wholearm.planning.motion import Motion
 from ilcframe.wholearm.planning.subgoals import Subgoal
 
-FINGER_NAMES = ("left", "right")
-
 
 @dataclass(frozen=True)
 class Run:
@@ -26,7 +24,7 @@ class Run:
     finger V.
 
     ``kind``: "quasi-static" or the simulated kind ("dynamic" / "caging"); ``theta_start`` / ``theta_end`` the
-    velocity finger's angle at its ends (rad); ``switch`` True if V differs from the previous run's (for the
+    velocity finger's angle at its ends (rad); ``swap`` True if V differs from the previous run's (for the
     first run: from the task's initial velocity finger); ``cost`` its share of the quintic time (quasi-static
     runs).
     """
@@ -36,7 +34,7 @@ class Run:
     kind: str
     theta_start: float
     theta_end: float
-    switch: bool
+    swap: bool
     cost: float
 
 
@@ -53,17 +51,13 @@ class Sequence:
         return tuple(s.motion for s in self.path[1:])  # type: ignore[misc]
 
     @property
-    def velocity_fingers(self) -> tuple[int, ...]:
-        """V of each motion."""
-        return tuple(s.velocity_finger for s in self.path[1:])
+    def n_swaps(self) -> int:
+        """The control-mode swaps along the path."""
+        return sum(r.swap for r in self.runs)
 
-    @property
-    def n_switches(self) -> int:
-        return sum(r.switch for r in self.runs)
-
-    def switch_subgoals(self) -> list[int]:
-        """Path indices of the subgoals at which the velocity finger changes."""
-        return [r.edges[0] - 1 for r in self.runs if r.switch]
+    def swap_subgoals(self) -> list[int]:
+        """Path indices of the subgoals at which the velocity finger changes (the control-mode swaps)."""
+        return [r.edges[0] - 1 for r in self.runs if r.swap]
 
 
 def _sign(m: Motion) -> int:
@@ -81,9 +75,9 @@ def build_sequence(path: list[Subgoal], V0: int, rotation_weight: float = 1.0) -
     while k < len(path):
         m = path[k].motion
         V = path[k].velocity_finger
-        switch = V != prev_V
+        swap = V != prev_V
         if isinstance(m, SimMotion):
-            runs.append(Run((k,), V, m.event, float(m.theta_v_cmd[0]), float(m.theta_v_cmd[-1]), switch, 0.0))
+            runs.append(Run((k,), V, m.event, float(m.theta_v_cmd[0]), float(m.theta_v_cmd[-1]), swap, 0.0))
             prev_V, k = V, k + 1
             continue
         edges = [k]
@@ -104,7 +98,7 @@ def build_sequence(path: list[Subgoal], V0: int, rotation_weight: float = 1.0) -
                 "quasi-static",
                 float(first.path_theta[0]),
                 float(last.path_theta[-1]),
-                switch,
+                swap,
                 cost,
             )
         )

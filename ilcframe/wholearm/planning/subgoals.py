@@ -20,11 +20,11 @@
             determined, the released contacts open, the torque range of T = 1 - V non-empty
         follow it (:mod:`ilcframe.wholearm.planning.motion`) until the contact state changes, equilibrium is lost, the
             goal is reached or the travel is used up; its end (contacts closed exactly) is a new subgoal
-        a new subgoal inside G_goal with ``goal.min_mode_switches`` swaps on its path is the goal unless
+        a new subgoal inside G_goal with ``goal.min_swaps`` control-mode swaps on its path is the goal unless
             ``accept`` refuses its path (the planner's: phase 2 cannot fit it into the task's duration)
 
-A task asking for ``multi_swap.min_swaps`` or more swaps is searched with ``multi_swap``'s tie-break and restarts
-(:meth:`SearchConfig.for_task`; docs/planner.md "Multi-swap tasks").
+A task asking for ``multi_swap.min_swaps`` or more control-mode swaps is searched with ``multi_swap``'s tie-break
+and restarts (:meth:`SearchConfig.for_task`; docs/planner.md "Multi-swap tasks").
 
 Why cells and eager caging (docs/planner.md "Search strategies"): uniform selection over subgoals spends the
 budget where subgoals are dense, and a dynamic push that throws the object somewhere makes a dense cluster there
@@ -65,7 +65,6 @@ from ilcframe.wholearm.planning.mechanics import Features, Mechanics
 from ilcframe.wholearm.planning.motion import BLOCKING_EVENTS, Follower, Kept, Motion, MotionSettings
 
 log = logging.getLogger(__name__)
-FINGER_NAMES = ("left", "right")
 #: a goal-biased expansion starts from one of this many subgoals nearest the goal
 GOAL_BIAS_POOL = 5
 #: a feature counts as closed at a subgoal within this gap (m): Newton's tolerance with room for rounding
@@ -77,7 +76,7 @@ class Subgoal:
     """One node. q (5,) configuration; ``touching`` every feature in contact there; ``state`` the mechanics
     module's contact-state key; ``velocity_finger`` the V of the motion that reached it (the root: the task's
     initial one); ``motion`` that motion (None at the root); ``goal_distance`` normalised (<= 1 inside the
-    goal)."""
+    goal); ``swaps`` the control-mode swaps on the path from the root; ``depth`` the motions on it."""
 
     index: int
     q: np.ndarray
@@ -197,7 +196,7 @@ class SubgoalSearch:
         mech: Mechanics,
         cfg: SearchConfig,
         goal: GoalTest,
-        min_mode_switches: int = 0,
+        min_swaps: int = 0,
         dt: float = 0.01,
         hold_s: float = 0.25,
         clock: Callable[[], float] = time.perf_counter,
@@ -205,9 +204,9 @@ class SubgoalSearch:
     ):
         self.m = mech
         self.accept = accept
-        self.cfg = cfg.for_task(min_mode_switches)
+        self.cfg = cfg.for_task(min_swaps)
         self.goal = goal
-        self.min_switches = min_mode_switches
+        self.min_swaps = min_swaps
         self.clock = clock
         self.hold_s = hold_s
         self.tol = mech.rig.mechanics.contact_tol_m
@@ -404,7 +403,7 @@ class SubgoalSearch:
         expansions = 0
         self.outcomes: dict[int, Outcomes] = {}  # per expanded subgoal: how its motions ended or failed to start
         self._followed: dict[tuple, tuple[float, Motion]] = {}  # (subgoal, kept, sign) -> (travel, motion)
-        goal_index = 0 if root.goal_distance <= 1 and self.min_switches == 0 else None
+        goal_index = 0 if root.goal_distance <= 1 and self.min_swaps == 0 else None
         self.rejected: list[str] = []  # why goal subgoals were not accepted (``accept``)
         cage_queue: list[Subgoal] = []  # new subgoals owed an eager caging release
         cells: dict[tuple[int, int, int], list[Subgoal]] = {}  # selection "cell": object pose cell -> subgoals
@@ -458,7 +457,7 @@ class SubgoalSearch:
             self._file(sub, cells, keys)
             if cfg.eager_caging and self.caging_toward_goal(sub):
                 cage_queue.append(sub)
-            if sub.goal_distance <= 1.0 + 1e-9 and sub.swaps >= self.min_switches:
+            if sub.goal_distance <= 1.0 + 1e-9 and sub.swaps >= self.min_swaps:
                 why = self.accept(path_to(nodes, sub.index)) if self.accept else None
                 if why is None:
                     goal_index = sub.index
@@ -477,8 +476,8 @@ class SubgoalSearch:
         return net
 
     def pool_rank(self, node: Subgoal) -> float:
-        """The goal-biased pool's key: goal distance + ``swap_weight`` x the swaps still missing."""
-        return node.goal_distance + self.cfg.swap_weight * max(0, self.min_switches - node.swaps)
+        """The goal-biased pool's key: goal distance + ``swap_weight`` x the control-mode swaps still missing."""
+        return node.goal_distance + self.cfg.swap_weight * max(0, self.min_swaps - node.swaps)
 
     def _file(self, sub: Subgoal, cells: dict, keys: list) -> None:
         """Put ``sub`` into its cell of the object pose grid (``cell_mm``, ``cell_deg``)."""
@@ -601,7 +600,7 @@ class SubgoalSearch:
             lines.append(
                 f"{len(reached_but_few_swaps)} subgoal(s) reached the goal pose but with fewer than the "
                 f"required "
-                f"{self.min_switches} control-mode swap(s) (goal.min_mode_switches)."
+                f"{self.min_swaps} control-mode swap(s) (goal.min_swaps)."
             )
         if self.rejected:
             lines.append(

@@ -23,6 +23,7 @@ from ilcframe.experiment import typed_section
 from ilcframe.wholearm.mechanics.geometry import rot
 from ilcframe.wholearm.mechanics.grasp import floor_top, held_configuration, resting_pose
 from ilcframe.wholearm.mechanics.layout import (
+    FINGERS,
     ObjectConfig,
     ObjectLayout,
     RigConfig,
@@ -30,7 +31,7 @@ from ilcframe.wholearm.mechanics.layout import (
     object_layout,
     rig_layout,
 )
-from ilcframe.wholearm.planning.config import FINGER_INDEX, GoalConfig, TaskConfig
+from ilcframe.wholearm.planning.config import GoalConfig, TaskConfig
 from ilcframe.wholearm.planning.features import join
 
 
@@ -76,7 +77,7 @@ def setup_task(task: TaskConfig, rig_section: Any = None, object_section: Any = 
         if not 0 <= edge < n:
             raise ConfigError(key, f"{edge} is not an edge of object {obj.name}", f"0..{n - 1}")
     theta, pose = held_configuration(rig, obj, task.initial.rest_edge, task.initial.x_m)
-    V0 = FINGER_INDEX[task.initial_velocity_finger]
+    V0 = FINGERS.index(task.initial_velocity_finger)
     q0 = close_contacts(rig, obj, join(theta, pose), V0)
     goal = goal_pose(obj, task.goal, floor_top(rig))
     return TaskSetup(task, rig_cfg, obj_cfg, rig, obj, q0, V0, goal)

@@ -18,29 +18,33 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-MODES = ("velocity", "torque")
+from ilcframe.wholearm.mechanics.modes import ControlMode
 
 
 @dataclass(frozen=True)
 class FingerCommand:
-    """What one finger's driver is told. ``mode``: "velocity" (PD + feedforward) or "torque" (feedforward only).
+    """What one finger's driver is told. ``mode``: :attr:`ControlMode.VELOCITY` (PD + feedforward) or
+    :attr:`ControlMode.TORQUE` (feedforward only), given as the member or its label ("velocity", "torque").
 
     theta_d (rad), thetadot_d (rad/s): the reference at the time the command is given; tau_ff (N m): feedforward.
     """
 
-    mode: str = "velocity"
+    mode: ControlMode = ControlMode.VELOCITY
     theta_d: float = 0.0
     thetadot_d: float = 0.0
     tau_ff: float = 0.0
 
     def __post_init__(self) -> None:
-        if self.mode not in MODES:
-            raise ValueError(f"finger command mode {self.mode!r} is not one of {MODES}")
+        try:
+            mode = ControlMode.parse(self.mode)
+        except ValueError as e:
+            raise ValueError(f"finger command mode: {e}") from None
+        object.__setattr__(self, "mode", mode)
 
 
 def commanded_torque(cmd: FingerCommand, theta: float, thetadot: float, s: float, kP: float, kD: float) -> float:
     """u before saturation: eq. 6's PD plus feedforward in velocity mode, the feedforward in torque mode."""
-    if cmd.mode == "torque":
+    if cmd.mode is ControlMode.TORQUE:
         return cmd.tau_ff
     return kP * (cmd.theta_d + cmd.thetadot_d * s - theta) + kD * (cmd.thetadot_d - thetadot) + cmd.tau_ff
 

@@ -11,7 +11,7 @@ the torque limit and torque mode are exact (no Pymunk motor constraint, whose im
 target is a rate). Gravity acts on the object through Pymunk; the links' gravity torque and the joint friction are
 applied with the motor torque (each finger is a pinned rotor, see :mod:`ilcframe.wholearm.sim.space`). A joint that
 passes one of its stops is put back on it and loses its outward speed (an inelastic stop; it overshoots by at most
-one physics step). The modes can switch between any two steps.
+one physics step). The control modes can change between any two steps.
 
 State: ``rig.state()`` -> :class:`RigState` (joint angles/rates, object pose and twist, the torques applied in the
 last physics step, the contacts with their forces); ``rig.scene()`` -> the world polygons for the camera and the
@@ -34,6 +34,7 @@ from pymunk._chipmunk import lib as cp
 
 from ilcframe.errors import ConfigError, JointLimitError
 from ilcframe.wholearm.mechanics.layout import FingerLayout, ObjectLayout, RigLayout
+from ilcframe.wholearm.mechanics.modes import ControlMode
 from ilcframe.wholearm.mechanics.scene import Scene, check_start, scene_of
 from ilcframe.wholearm.sim.motor import FingerCommand
 from ilcframe.wholearm.sim.space import (
@@ -60,7 +61,7 @@ class RigState:
     twist: np.ndarray
     tau_command: np.ndarray
     tau_motor: np.ndarray
-    modes: tuple[str, str]
+    modes: tuple[ControlMode, ControlMode]
     contacts: tuple[RigContact, ...]
 
 
@@ -163,7 +164,8 @@ class WholeArmRig:
         self._tau_motor = [0.0, 0.0]
         self._restored_contacts = None
         if commands is None:
-            commands = [FingerCommand("velocity", float(theta[0])), FingerCommand("velocity", float(theta[1]))]
+            v = ControlMode.VELOCITY
+            commands = [FingerCommand(v, float(theta[0])), FingerCommand(v, float(theta[1]))]
         self.set_commands(commands)
 
     def set_commands(self, commands: Sequence[FingerCommand]) -> None:
@@ -205,21 +207,21 @@ class WholeArmRig:
         self._restored_contacts = None
         h = self.dt
         # The hot loop calls Chipmunk through Pymunk's cffi module directly (the calls Pymunk's property setters
-        # and Space.step make, without their Python wrappers) and inlines wholearm_motor's formulas (same
-        # arithmetic: commanded_torque, motor_torque, friction_torque), about 3x faster per physics step.
+        # and Space.step make, without their Python wrappers) and inlines the formulas of ilcframe.wholearm.sim.motor
+        # (same arithmetic: commanded_torque, motor_torque, friction_torque), about 3x faster per physics step.
         space_ptr = self.h.space._space
         kP, kD = self.layout.servo.kP_Nm_per_rad, self.layout.servo.kD_Nms_per_rad
         eps = self.layout.servo.coulomb_smoothing_radps
         lim = self.layout.tau_limit
         loop = []
         for b, joint, f, c in zip(self.h.fingers, self._joints, self._finger_consts, self._commands):
-            torque_mode = c.mode == "torque"
+            torque_mode = c.mode is ControlMode.TORQUE
             loop.append((b._body, joint, f, torque_mode, c.theta_d, c.thetadot_d, c.tau_ff))
         tau_cmd, tau_motor = self._tau_cmd, self._tau_motor
         s = self._cmd_age
         for _ in range(n):
             for i, (b, joint, f, torque_mode, th_d, thd_d, ff) in enumerate(loop):
-                # the pinned rotor back on its axis, at rest (wholearm_space); gravity's force on it cancelled
+                # the pinned rotor back on its axis, at rest (sim/space.py); gravity's force on it cancelled
                 cp.cpBodySetPosition(b, joint)
                 cp.cpBodySetVelocity(b, _ZERO2)
                 cp.cpBodySetForce(b, f.anti_gravity)

@@ -12,4 +12,4 @@ goal:
   rest_edge: 3
   x_m: 0.0118
   tilt_deg: -13.26
-  min_mode_switches: 1
+  min_swaps: 1

@@ -1,7 +1,7 @@
-"""The paper's whole manipulation learned (issue 16 item 2; docs/wholearm_roll.md "Item 2"): the asymmetric hexagon
-rolled onto its next edge with three control-mode swaps, ``experiment=wholearm_asym_hexagon_roll`` with its own
-config (seed-0 plan, the mismatched rig with the camera in the loop). Reduced: 10 of 17 trials, the plan made into
-a temporary cache (~6 s of planning).
+"""The paper's whole manipulation learned (docs/wholearm_roll.md "The asymmetric hexagon's campaign"): the
+asymmetric hexagon rolled onto its next edge with three control-mode swaps, ``experiment=wholearm_asym_hexagon_roll``
+with its own config (seed-0 plan, the mismatched rig with the camera in the loop). Reduced: 10 of 17 trials, the
+plan made into a temporary cache (~6 s of planning).
 
 Reference values measured when the config was made (campaign seed 0): RMS object position 1.92, 1.78, 1.57, ...,
 0.81 mm at trial 10 (0.46 mm at trial 17); the push constant 0.949 (the plan's), 0.999 (trial 2's offset), then
@@ -14,6 +14,8 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from _support import campaign_overrides, run_trials
+
+pytestmark = pytest.mark.slow  # end-to-end: the fast tier (-m 'not slow') skips it
 
 N_TRIALS = 10
 

@@ -16,8 +16,8 @@ from _support import compose_config
 
 from ilcframe.errors import ConfigError
 from ilcframe.experiment import build_experiment
+from ilcframe.rundir import MemoryStore
 from ilcframe.runner.manager import TrialManager
-from ilcframe.runner.memory import MemoryStore
 from ilcframe.runner.seeding import trial_rng
 from ilcframe.wholearm.campaign.learner import OBJECT_ERROR
 from ilcframe.wholearm.campaign.record import METRICS, PUSH_METRICS
@@ -195,7 +195,7 @@ def test_trial_log_holds_what_foxglove_and_the_notebook_need(exp):
     assert layout["configById"]["Image!camera"]["imageMode"]["imageTopic"] == "/camera/image"
 
 
-def test_roles_switch_at_the_mode_switch():
+def test_roles_swap_at_the_control_mode_swap():
     # push right with the left finger, then swap: the right finger pushes back while the left is torque-controlled.
     # In torque mode the motor delivers exactly k_scale * tau_T (FAST's torque_constant_scale = 0.9, no
     # saturation); the torque held over [t_{i-1}, t_i) shows up in the state read at t_i.

@@ -9,7 +9,10 @@ every memory step (all learner state: both feedforwards, the secant's points, th
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from _support import ROOT, assert_runs_identical, kill_and_resume, run_cli
+
+pytestmark = pytest.mark.slow  # end-to-end: the fast tier (-m 'not slow') skips it
 
 N_TRIALS = 5
 ARGS = [

@@ -16,7 +16,7 @@ from ilcframe.errors import PlanMismatchError
 from ilcframe.signals import TrialRecord
 from ilcframe.wholearm.campaign.config import LowPassConfig, WholeArmLearnerConfig
 from ilcframe.wholearm.campaign.learner import OBJECT_ERROR, VELOCITY_ERROR, WholeArmLearner
-from ilcframe.wholearm.campaign.reference import CAGING, DYNAMIC
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 
 NO_Q = LowPassConfig(cutoff_hz=None)
 
@@ -104,7 +104,7 @@ def test_gradient_law_converges_on_a_quadratic(make_reference):
 def test_range_rules_keep_the_torque(make_reference):
     n = 40
     mode = np.zeros(n, dtype=int)
-    mode[20:] = DYNAMIC
+    mode[20:] = ManipulationMode.DYNAMIC
     lo, hi = np.zeros(n), np.full(n, 1.0)
     lo[10:12] = np.nan  # no planned range there: never updated
     ref = make_reference(
@@ -132,7 +132,8 @@ def test_range_rules_keep_the_torque(make_reference):
 
 
 def test_motor_limit_is_never_exceeded(make_reference):
-    ref = make_reference(n=30, switch_at=None, mode=np.full(30, DYNAMIC, dtype=int), tau1=6.8, tau2=6.9)
+    mode = np.full(30, ManipulationMode.DYNAMIC, dtype=int)
+    ref = make_reference(n=30, switch_at=None, mode=mode, tau1=6.8, tau2=6.9)
     lrn = WholeArmLearner(cfg(kLT=1.0), ref, 7.0)
     J1 = np.ones(30)
     out = lrn.torque_update(ref.tau_T_second, ref.tau_T_first, ref.tau_T_first, 0.5 * J1, J1, J1)
@@ -140,7 +141,7 @@ def test_motor_limit_is_never_exceeded(make_reference):
 
 
 def test_caging_parts_do_not_learn_unless_asked(make_reference):
-    mode = np.full(30, CAGING, dtype=int)
+    mode = np.full(30, ManipulationMode.CAGING, dtype=int)
     ref = make_reference(n=30, switch_at=None, mode=mode, lo=np.full(30, 1.0), hi=np.full(30, 2.0), tau1=0.5, tau2=0.4)
     J1 = np.ones(30)
     args = (ref.tau_T_second, ref.tau_T_first, ref.tau_T_first, 2 * J1, J1, J1)
@@ -251,7 +252,7 @@ def test_range_invariant_holds_for_any_costs(make_reference, seed, kLT):
     # whatever the costs, quasi-static torques that start inside the range stay inside it, dynamic ones outside
     rng = np.random.default_rng(seed)
     n = 50
-    mode = np.where(np.arange(n) < 25, 0, DYNAMIC)
+    mode = np.where(np.arange(n) < 25, 0, ManipulationMode.DYNAMIC)
     lo, hi = rng.uniform(-1, 0, n), rng.uniform(0.5, 1.5, n)
     t1 = np.where(mode == 0, rng.uniform(lo, hi), hi + rng.uniform(0.1, 1, n))
     t2 = np.where(mode == 0, rng.uniform(lo, hi), hi + rng.uniform(0.1, 1, n))

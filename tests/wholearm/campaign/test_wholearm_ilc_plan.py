@@ -7,6 +7,8 @@ Reference values: the plan's own arrays (conversion is exact), the paper's param
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 from _support import compose_config
@@ -15,7 +17,7 @@ from ilcframe.errors import PlanMismatchError
 from ilcframe.experiment import build_experiment, experiment_names
 from ilcframe.runner.seeding import trial_rng
 from ilcframe.wholearm.campaign.plan import constant_windows
-from ilcframe.wholearm.campaign.reference import DYNAMIC, QUASI_STATIC
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 
 
 @pytest.fixture(scope="module")
@@ -43,8 +45,8 @@ def test_constant_windows_follow_the_plans_rule():
     # dynamic samples 10..14 hold c = 1.2 (trial 2: 1.25); the lead 6..9 holds the same constants, 5 does not
     n = 20
     V = np.zeros(n, dtype=int)
-    mode = np.full(n, QUASI_STATIC)
-    mode[10:15] = DYNAMIC
+    mode = np.full(n, ManipulationMode.QUASI_STATIC)
+    mode[10:15] = ManipulationMode.DYNAMIC
     tau1, tau2 = np.linspace(0, 1, n), np.linspace(0, 1, n) - 0.1
     tau1[6:15], tau2[6:15] = 1.2, 1.25
     np.testing.assert_array_equal(np.flatnonzero(constant_windows(V, mode, tau1, tau2)), np.arange(6, 15))
@@ -53,7 +55,7 @@ def test_constant_windows_follow_the_plans_rule():
     assert not constant_windows(V, mode, tau1, tau2).any()
 
 
-def test_plan_becomes_the_reference_and_is_cached(plan_cfg):
+def test_plan_becomes_the_reference(plan_cfg):
     from ilcframe.wholearm.planning.plan_file import load_plan
 
     exp = build_experiment(plan_cfg())
@@ -71,8 +73,37 @@ def test_plan_becomes_the_reference_and_is_cached(plan_cfg):
     assert len(ref.switch_times) >= 1 and ref.t[-1] == pytest.approx(6.01)
     # the campaign's trial torques: trial 2 pushes harder than trial 1 where the range allows
     assert np.all(ref.tau_T_first != ref.tau_T_second)
-    # the second build loads the cached plan: the same reference, bit for bit
-    assert build_experiment(plan_cfg()).learner.digest.tobytes() == exp.learner.digest.tobytes()
+
+
+class Planned(Exception):
+    """Raised by the stand-in planner: the build asked for a plan."""
+
+
+def test_the_plan_cache_hits_on_its_key_and_misses_when_the_key_changes(plan_cfg, monkeypatch):
+    from ilcframe.wholearm.planning import planner
+
+    exp = build_experiment(plan_cfg())  # planned once into the module's cache (by this test or an earlier one)
+    stem = Path(exp.ref.source.split(", ")[-1].rstrip(")"))
+    assert stem.with_suffix(".json").is_file() and len(list(stem.parent.parent.iterdir())) == 1
+    calls = []
+
+    def no_planning(task, cfg, rig, obj):
+        calls.append((task, cfg))
+        raise Planned
+
+    monkeypatch.setattr(planner, "plan_task", no_planning)
+    # a hit: the same configs, or a change outside the plan's key (the learner, the campaign), load the cached
+    # plan without calling the planner, and give the same reference bit for bit
+    for extra in ([], ["learner.kLP=0.6", "campaign.n_trials=3"]):
+        again = build_experiment(plan_cfg(*extra))
+        assert calls == [] and again.ref.source == exp.ref.source, extra
+        assert again.learner.digest.tobytes() == exp.learner.digest.tobytes()
+    # a miss: a value inside the key (the planner's seed, a goal tolerance of the task) plans again
+    with pytest.raises(Planned):
+        build_experiment(plan_cfg("planner.search.seed=1"))
+    with pytest.raises(Planned):
+        build_experiment(plan_cfg("task.goal.tol_position_m=0.004"))
+    assert [(c[1].search.seed, c[0].goal.tol_position_m) for c in calls] == [(1, 0.005), (0, 0.004)]
 
 
 def test_plan_made_for_another_object_is_refused(plan_cfg):

@@ -12,6 +12,8 @@ import numpy as np
 import pytest
 from _support import run_trials
 
+pytestmark = pytest.mark.slow  # end-to-end: the fast tier (-m 'not slow') skips it
+
 N_TRIALS = 12
 
 

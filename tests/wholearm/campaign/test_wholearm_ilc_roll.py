@@ -14,6 +14,8 @@ import numpy as np
 import pytest
 from _support import campaign_overrides, run_trials
 
+pytestmark = pytest.mark.slow  # end-to-end: the fast tier (-m 'not slow') skips it
+
 N_TRIALS = 12
 N_SPLIT_TRIALS = 8
 

@@ -1,4 +1,4 @@
-"""The paper's whole manipulation planned (issue 16 item 1; docs/wholearm_roll.md "Item 1"): the asymmetric hexagon
+"""The paper's whole manipulation planned (docs/wholearm_roll.md "The plan"): the asymmetric hexagon
 rolled 63.8 deg about vertex 4 from edge 4 onto edge 3 (conf/task/asym_hexagon_roll.yaml, the stop rig moved 20 mm
 left), with at least three control-mode swaps and quasi-static, dynamic and caging stretches.
 
@@ -57,7 +57,7 @@ def test_the_plan_is_consistent_and_rolls_onto_edge_three(bundle, setup):
 
 
 def test_three_swaps_and_all_three_manipulation_modes(bundle):
-    assert bundle.info["n_switches"] >= 3 and len(bundle.plan.switch_times) >= 3
+    assert bundle.info["n_swaps"] >= 3 and len(bundle.plan.switch_times) >= 3
     assert {"quasi-static", "dynamic", "caging"} <= set(bundle.plan.mode_names())
 
 

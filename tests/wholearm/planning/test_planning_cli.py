@@ -43,7 +43,7 @@ def test_command_writes_plan_and_figures(tmp_path):
     fast = load_group("planner", "fast")
     assert b.info["planner"]["name"] == "fast"
     assert b.info["planner"]["search"]["max_expansions"] == fast["search"]["max_expansions"] == 600
-    assert "control-mode switches" in proc.stderr + proc.stdout
+    assert "control-mode swaps" in proc.stderr + proc.stdout
 
 
 def _compose(overrides):

@@ -11,9 +11,10 @@ import numpy as np
 import pytest
 
 from ilcframe.errors import InfeasiblePlanError
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 from ilcframe.wholearm.planning.config import ReferenceConfig
 from ilcframe.wholearm.planning.dynamic import SimAction, SimMotion
-from ilcframe.wholearm.planning.manipulation_modes import CAGING, DYNAMIC, QUASI_STATIC, assign_modes
+from ilcframe.wholearm.planning.manipulation_modes import assign_modes
 from ilcframe.wholearm.planning.planner import mechanics_for, search
 from ilcframe.wholearm.planning.references import Piece, Samples, schedule
 from ilcframe.wholearm.planning.sequence import build_sequence
@@ -26,7 +27,7 @@ def asym_sequence(setups, make_planner):
     return build_sequence(search(s, cfg, mechanics_for(s, cfg)).path(), s.V0)
 
 
-def test_schedule_fills_the_grid_with_holds_after_switches(asym_sequence):
+def test_schedule_fills_the_grid_with_holds_after_swaps(asym_sequence):
     cfg = ReferenceConfig()
     pieces = schedule(asym_sequence, 6.01, 0.01, cfg)
     assert pieces[0].i0 == 0 and sum(p.n for p in pieces) == 601
@@ -34,7 +35,7 @@ def test_schedule_fills_the_grid_with_holds_after_switches(asym_sequence):
     kinds = [p.kind for p in pieces]
     assert kinds[0] == "hold" and kinds[-1] == "hold" and pieces[-1].n == 20
     for r, run in enumerate(asym_sequence.runs):
-        if run.switch:
+        if run.swap:
             i = next(k for k, p in enumerate(pieces) if p.run == r)
             assert pieces[i].kind == "hold" and pieces[i].n == 25
     qs = [p.n for p in pieces if p.kind == "quasi-static"]
@@ -74,7 +75,7 @@ def test_quasi_static_line_and_trial_two():
     # releasing end: tau_max for a finger that pushes with negative torque, tau_min otherwise
     np.testing.assert_allclose(t1, [-0.4 - 0.3, 0.3, 0.1, 0.25], atol=1e-12)
     np.testing.assert_allclose(t2, [-0.4 - 0.18, 0.18, 0.1 + 0.05, 0.23], atol=1e-12)
-    assert np.all(mode == QUASI_STATIC) and np.all(t1 != t2)
+    assert np.all(mode == ManipulationMode.QUASI_STATIC) and np.all(t1 != t2)
 
 
 def test_dynamic_push_holds_its_constant_before_and_during():
@@ -95,22 +96,23 @@ def test_dynamic_push_holds_its_constant_before_and_during():
     mode, t1, t2 = assign_modes(None, seq, smp, cfg)
     np.testing.assert_allclose(t1[6:], 0.55)
     np.testing.assert_allclose(t2[6:], 0.60)
-    assert np.all(mode[6:] == DYNAMIC)
+    assert np.all(mode[6:] == ManipulationMode.DYNAMIC)
     # lead window of 5 samples: inside the range -> quasi-static at the constant; beyond tau_max -> dynamic
     np.testing.assert_allclose(t1[1:6], 0.55)
-    assert list(mode[1:6]) == [QUASI_STATIC, QUASI_STATIC, DYNAMIC, DYNAMIC, DYNAMIC]
+    qs, dyn = ManipulationMode.QUASI_STATIC, ManipulationMode.DYNAMIC
+    assert list(mode[1:6]) == [qs, qs, dyn, dyn, dyn]
     assert t1[0] == pytest.approx(0.3)
     # lead_beyond_range off: the lead stops at the first sample (going back from the push) whose range the
     # constant lies beyond, so here (0.55 above tau_max = 0.4 just before the push) there is no lead at all
     cfg = ReferenceConfig(dynamic_lead_s=0.05, trial2_offset_Nm=0.05, prefer_caging=False, lead_beyond_range=False)
     mode, t1, t2 = assign_modes(None, seq, smp, cfg)
     np.testing.assert_allclose(t1[:6], 0.5 * np.minimum(hi[:6], 0.6))  # the quasi-static line, fraction 0.5
-    assert np.all(mode[:6] == QUASI_STATIC) and np.all(mode[6:] == DYNAMIC)
+    assert np.all(mode[:6] == ManipulationMode.QUASI_STATIC) and np.all(mode[6:] == ManipulationMode.DYNAMIC)
     # ... and where the constant stays inside the range the lead holds it for dynamic_lead_s, quasi-static
     smp.tau_range[:6, 1] = 0.6
     mode, t1, t2 = assign_modes(None, seq, smp, cfg)
     np.testing.assert_allclose(t1[1:6], 0.55)
-    assert np.all(mode[:6] == QUASI_STATIC) and t1[0] == pytest.approx(0.3)
+    assert np.all(mode[:6] == ManipulationMode.QUASI_STATIC) and t1[0] == pytest.approx(0.3)
 
 
 def test_simulated_release_is_caging_below_the_range():
@@ -122,7 +124,7 @@ def test_simulated_release_is_caging_below_the_range():
     sim = SimMotion(action, (), z, np.zeros((1, 5)), z, z, np.zeros(5), "caging")
     seq = SimpleNamespace(path=[SimpleNamespace(motion=sim)], runs=[SimpleNamespace(edges=(0,))])
     mode, t1, t2 = assign_modes(None, seq, smp, cfg)
-    assert np.all(mode == CAGING)
+    assert np.all(mode == ManipulationMode.CAGING)
     np.testing.assert_allclose(t1, -0.1)
     np.testing.assert_allclose(t2, -0.15)
 
@@ -130,7 +132,7 @@ def test_simulated_release_is_caging_below_the_range():
 def test_tilting_against_gravity_is_not_caging(plans):
     # both tasks tilt the object up against gravity: every sample is quasi-static, none caging
     for b in plans.values():
-        assert not np.any(b.plan.manipulation_mode == CAGING)
+        assert not np.any(b.plan.manipulation_mode == ManipulationMode.CAGING)
 
 
 def test_config_refuses_equal_trial_fractions():
@@ -154,9 +156,9 @@ def test_quasi_static_caging_stretches_go_below_the_releasing_end(monkeypatch):
     smp.pieces = (Piece("quasi-static", 0, 0, n),)
     mode, t1, t2 = assign_modes(None, SimpleNamespace(path=[], runs=[]), smp, cfg)
     assert (
-        np.all(mode[5:20] == CAGING)
-        and np.all(mode[:5] == QUASI_STATIC)
-        and np.all(mode[20:] == QUASI_STATIC)
+        np.all(mode[5:20] == ManipulationMode.CAGING)
+        and np.all(mode[:5] == ManipulationMode.QUASI_STATIC)
+        and np.all(mode[20:] == ManipulationMode.QUASI_STATIC)
     )
     # pushing sign -1: the releasing end is tau_max = 0.4; caging applies less push, i.e. above it
     np.testing.assert_allclose(t1[5:20], 0.42)

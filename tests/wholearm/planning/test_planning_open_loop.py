@@ -1,4 +1,4 @@
-"""Open-loop execution in the Pymunk rig (issue 4 "Validation").
+"""Open-loop execution in the Pymunk rig.
 
 Configured like the planner's model, each task's plan passes through every planned contact state (each path
 subgoal's contacts touch within 1 mm at some sample within +-0.1 s of its planned time; every quasi-static

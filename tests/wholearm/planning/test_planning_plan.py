@@ -1,4 +1,4 @@
-"""Property test over seeds (issue 4 "Validation"): every accepted subgoal and every sample of the references
+"""Property test over seeds: every accepted subgoal and every sample of the references
 satisfies equilibrium and contact consistency, on the grid the learning campaign expects.
 
 Per plan (both tasks, seeds drawn by hypothesis, the reduced planner budget):
@@ -21,7 +21,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from ilcframe.wholearm.planning.manipulation_modes import CAGING, DYNAMIC, QUASI_STATIC
+from ilcframe.wholearm.mechanics.modes import ManipulationMode
 from ilcframe.wholearm.planning.plan_file import features_from_rows
 from ilcframe.wholearm.planning.planner import plan_task
 from ilcframe.wholearm.planning.subgoals import CLOSED_TOL_M
@@ -60,7 +60,7 @@ def check_plan(bundle, setup, mech):
                 assert mech.torque_range(kept, q, 1 - V).feasible
     # quasi-static samples
     theta, qdot, edge = det["theta"], det["qdot"], det["edge"].astype(int)
-    qs = np.flatnonzero(plan.manipulation_mode == QUASI_STATIC)
+    qs = np.flatnonzero(plan.manipulation_mode == ManipulationMode.QUASI_STATIC)
     assert len(qs) > N // 4  # enough samples checked below (a roll spends much of its time caging or pushed)
     for i in qs:
         kept = features_from_rows(info["subgoals"][edge[i]]["kept_features"])
@@ -75,14 +75,14 @@ def check_plan(bundle, setup, mech):
         assert np.max(np.abs(J @ np.r_[qdot[i, 2:5], qdot[i, :2]])) <= 1e-8, i
     # references
     V = plan.velocity_finger
-    sim = np.isin(plan.manipulation_mode, (DYNAMIC, CAGING)) & (det["kind_code"] > 1)
+    sim = np.isin(plan.manipulation_mode, (ManipulationMode.DYNAMIC, ManipulationMode.CAGING)) & (det["kind_code"] > 1)
     planned_v = theta[np.arange(N), V]
     np.testing.assert_allclose(planned_v[~sim], plan.theta_v[~sim], atol=1e-12)
     # in a simulated part theta_v is the command; the simulated angle lags it by the servo's compliance
     assert np.all(np.abs(planned_v[sim] - plan.theta_v[sim]) < np.deg2rad(2.0))
     switch_idx = np.flatnonzero(np.diff(V) != 0) + 1
     np.testing.assert_allclose(plan.switch_times, plan.t[switch_idx])
-    assert len(plan.switch_times) >= setup.task.goal.min_mode_switches
+    assert len(plan.switch_times) >= setup.task.goal.min_swaps
     hold = round(bundle.info["planner"]["reference"]["hold_after_switch_s"] / plan.dt)
     final = round(bundle.info["planner"]["reference"]["final_hold_s"] / plan.dt)
     for i in switch_idx:  # the new velocity finger stays still after a switch
@@ -135,6 +135,6 @@ def test_a_plan_with_a_dynamic_push(dynamic_plan, setups):
         assert sel.sum() == round(m["duration_s"] / plan.dt)
         # constant beyond the range during the push (the paper's dynamic manipulation), trial 2 further out
         np.testing.assert_allclose(plan.tau_trial1[sel], m["tau_Nm"])
-        assert np.all(plan.manipulation_mode[sel] == DYNAMIC)
+        assert np.all(plan.manipulation_mode[sel] == ManipulationMode.DYNAMIC)
         sign = np.sign(plan.tau_trial2[sel] - plan.tau_trial1[sel])
         assert np.all(sign == sign[0]) and np.all(sign != 0)

@@ -8,11 +8,11 @@ budget, see the doc). Checked:
 
 - the plan passes the same consistency checks as the tilt tasks (``check_plan`` of test_planning_plan.py:
   every quasi-static sample keeps its contacts (|gap| <= 1e-9 m), satisfies eq. 1 (1e-8 m/s) and has trial 1's
-  torque inside a non-empty torque range; holds after switches; the end within the goal tolerance);
+  torque inside a non-empty torque range; holds after control-mode swaps; the end within the goal tolerance);
 - it is a roll: the planned orientation turns by >= 50 deg (60 deg planned, 2 deg goal tolerance); the object's
   centre of mass passes to the left of the pivot vertex 4 (gravity turns it on: the condition of caging); the
   final pose rests on edge 3 (both its vertices within 1e-9 m of the floor in the model);
-- at least one control-mode switch, and the path uses a simulated dynamic push and a caging release;
+- at least one control-mode swap, and the path uses a simulated dynamic push and a caging release;
 - open loop in the Pymunk rig configured like the model (trial-1 references, no learning), the object ends
   within the goal tolerance (5 mm, 2 deg; measured 0.07 mm / 0.01 deg) with both vertices of edge 3 on the floor
   (within 1 mm, Pymunk's own contact geometry, independent of the planner's model); >= 95 % of the quasi-static
@@ -88,7 +88,7 @@ def test_roll_turns_the_object_onto_its_next_edge(roll_plan, roll_setup):
 
 def test_roll_switches_modes_and_uses_dynamic_and_caging(roll_plan):
     plan = roll_plan.plan
-    assert len(plan.switch_times) >= 1 and roll_plan.info["n_switches"] >= 1
+    assert len(plan.switch_times) >= 1 and roll_plan.info["n_swaps"] >= 1
     used = set(plan.mode_names())
     assert {"quasi-static", "dynamic", "caging"} <= used
     kinds = {s.get("motion", {}).get("kind") for s in roll_plan.info["subgoals"]}

@@ -16,6 +16,8 @@ from ilcframe.wholearm.planning.planner import mechanics_for, search
 from ilcframe.wholearm.planning.subgoals import GoalTest, Subgoal, SubgoalSearch
 from ilcframe.wholearm.planning.task import goal_pose, setup_task
 
+pytestmark = pytest.mark.slow  # end-to-end: the fast tier (-m 'not slow') skips it
+
 
 def _with_search(cfg, **changes):
     return dataclasses.replace(cfg, search=dataclasses.replace(cfg.search, **changes))
@@ -108,7 +110,7 @@ def test_a_motion_followed_before_is_reused_and_the_network_is_unchanged(setups,
 
 def test_the_goal_pool_counts_missing_swaps_only_with_a_swap_weight(make_task, make_planner):
     s, _ = _roll_search(make_task, make_planner)
-    s.min_switches = 3
+    s.min_swaps = 3
     one_swap = Subgoal(1, np.zeros(5), None, "test", 0, (), (), None, 0.5, swaps=1)
     assert s.pool_rank(one_swap) == 0.5  # the default weight 0: the goal distance alone
     s.cfg = dataclasses.replace(s.cfg, swap_weight=2.0)
@@ -150,7 +152,7 @@ def test_a_goal_subgoal_whose_plan_is_refused_is_no_goal(setups, make_planner):
     mech = mechanics_for(setup, cfg)
     g = setup.task.goal
     goal = GoalTest(setup.goal_pose, g.tol_position_m, np.deg2rad(g.tol_orientation_deg))
-    first = SubgoalSearch(mech, cfg.search, goal, g.min_mode_switches).run(setup.q_init, setup.V0)
+    first = SubgoalSearch(mech, cfg.search, goal, g.min_swaps).run(setup.q_init, setup.V0)
     refused = []
 
     def once(path):
@@ -159,12 +161,12 @@ def test_a_goal_subgoal_whose_plan_is_refused_is_no_goal(setups, make_planner):
         refused.append(path[-1].index)
         return "too long for the test"
 
-    second = SubgoalSearch(mech, cfg.search, goal, g.min_mode_switches, accept=once).run(setup.q_init, setup.V0)
+    second = SubgoalSearch(mech, cfg.search, goal, g.min_swaps, accept=once).run(setup.q_init, setup.V0)
     assert refused == [first.goal_index] and second.goal_index > first.goal_index
     path = second.path()
     assert path[0].index == 0 and path[-1].goal_distance <= 1.0 + 1e-9
     never = SubgoalSearch(
-        mech, dataclasses.replace(cfg.search, max_subgoals=first.goal_index + 30), goal, g.min_mode_switches,
+        mech, dataclasses.replace(cfg.search, max_subgoals=first.goal_index + 30), goal, g.min_swaps,
         accept=lambda path: "too long for the test",
     )
     with pytest.raises(InfeasiblePlanError, match="plan was refused; the first: too long for the test"):

@@ -46,7 +46,7 @@ def test_path_modes_follow_the_rank_rule_and_swap(setups, make_planner, name):
         if sub.velocity_finger != prev.velocity_finger:
             swaps += 1
             assert not asg.tie and asg.ranks[sub.velocity_finger] < asg.ranks[1 - sub.velocity_finger]
-    assert swaps >= 1 == setup.task.goal.min_mode_switches
+    assert swaps >= 1 == setup.task.goal.min_swaps
     end = path[-1].q
     assert net.subgoals[net.goal_index].goal_distance <= 1.0
     goal = setup.goal_pose
@@ -84,7 +84,7 @@ def test_infeasible_task_explains_what_was_explored(make_task, make_planner):
 def test_goal_at_the_start_is_a_config_error(make_task, make_planner):
     task = make_task("asym_hexagon")
     same = dataclasses.replace(
-        task, goal=dataclasses.replace(task.goal, x_m=0.0, tilt_deg=0.0, min_mode_switches=0)
+        task, goal=dataclasses.replace(task.goal, x_m=0.0, tilt_deg=0.0, min_swaps=0)
     )
     with pytest.raises(ConfigError, match=r"task\.goal"):
         search(setup_task(same), make_planner(0))

@@ -2,7 +2,7 @@
 
 Each study trial is one ordinary, resumable run dir: job number = the study trial's number, so numbering continues
 across resumes and no job dir is ever reused for another trial. The objective is read from the finished run
-(:mod:`ilcframe.runner.sweep_objective`), not from the task's return value. The search space comes from
+(:mod:`ilcframe.runner.sweep.objective`), not from the task's return value. The search space comes from
 ``hydra.sweeper.params`` (``interval(a, b)``, ``tag(log, interval(a, b))``, ``range(...)``, ``choice(...)``:
 the grammar of Hydra's Optuna sweeper, whose override-to-distribution conversion is reused) and from sweep
 overrides on the command line; other overrides are fixed for every trial.
@@ -19,6 +19,7 @@ Resume (the same command with the same ``hydra.sweep.dir``, or ``resume=<sweep_d
 
 from __future__ import annotations
 
+import contextlib
 import json
 import logging
 from pathlib import Path
@@ -31,12 +32,13 @@ from omegaconf import DictConfig, OmegaConf
 from optuna.distributions import distribution_to_json
 from optuna.trial import TrialState
 
-from ilcframe.errors import IlcError, ResumeMismatchError
-from ilcframe.runner import sweep_jobs, sweep_report
-from ilcframe.runner.sweep_grid import sweep_argv
-from ilcframe.runner.sweep_manifest import Job, write_manifest
-from ilcframe.runner.sweep_objective import Objective
-from ilcframe.runner.sweep_storage import open_storage
+from ilcframe import rundir
+from ilcframe.errors import IlcError, ResumeMismatchError, RunDirError
+from ilcframe.runner.sweep import launch, report
+from ilcframe.runner.sweep.grid import sweep_argv
+from ilcframe.runner.sweep.manifest import Job, write_manifest
+from ilcframe.runner.sweep.objective import Objective
+from ilcframe.runner.sweep.storage import open_storage
 
 log = logging.getLogger(__name__)
 
@@ -63,8 +65,17 @@ class StudySweeper:
 
     # ------------------------------------------------------------------ the study
     def sweep(self, arguments: list[str]) -> Any:
-        sweep_report.LAST = None
+        report.LAST = None
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
+        with contextlib.ExitStack() as held:
+            try:
+                held.enter_context(rundir.exclusive(sweep_dir))  # one driver per study
+            except RunDirError as e:
+                report.refused(sweep_dir, str(e))
+                return None
+            return self._sweep(sweep_dir, arguments)
+
+    def _sweep(self, sweep_dir: Path, arguments: list[str]) -> Any:
         sweep_dir.mkdir(parents=True, exist_ok=True)
         OmegaConf.save(self.config, sweep_dir / "multirun.yaml")
         self.storage = self.storage or f"sqlite:///{sweep_dir.resolve() / 'study.db'}"
@@ -78,7 +89,7 @@ class StudySweeper:
                                         direction=self.direction, load_if_exists=True)
             self._check_same_study(study, space, fixed)
         except (IlcError, ValueError) as e:
-            sweep_report.refused(sweep_dir, str(e))
+            report.refused(sweep_dir, str(e))
             return None
         log.info("study %s in %s: %d of %d study trials finished", study.study_name, self.storage,
                  self._n_counted(study), self.n_trials)
@@ -90,13 +101,13 @@ class StudySweeper:
         while (to_go := self.n_trials - self._n_counted(study)) > 0:
             trials = [study.ask(fixed_distributions=space) for _ in range(min(self.n_jobs, to_go))]
             self._run(study, trials, fixed, sweep_dir, argv, extra)
-        for frozen in study.get_trials(deepcopy=False):  # jobs of earlier sessions, for the manifest
+        for frozen in study.get_trials(deepcopy=False):  # jobs of earlier runs of the study, for the manifest
             if frozen.number not in self.jobs and "job_dir" in frozen.user_attrs:
                 self.jobs[frozen.number] = Job(frozen.number, frozen.user_attrs.get("overrides", []),
                                                sweep_dir / frozen.user_attrs["job_dir"])
         write_manifest(sweep_dir, "study", argv, list(self.jobs.values()), **extra)
         self._write_results(study, sweep_dir)
-        sweep_report.finish(sweep_dir)
+        report.finish(sweep_dir)
         return None
 
     def _run(self, study, trials, fixed: dict[str, Any], sweep_dir: Path, argv, extra) -> None:
@@ -106,15 +117,15 @@ class StudySweeper:
         for trial in trials:
             overrides = [f"{k}={v}" for k, v in trial.params.items()] + [f"{k}={v}" for k, v in fixed.items()]
             job = Job(trial.number, overrides,
-                      sweep_jobs.job_dir(self.hydra_context, self.config, overrides, trial.number))
+                      launch.job_dir(self.hydra_context, self.config, overrides, trial.number))
             trial.set_user_attr("overrides", overrides)
             trial.set_user_attr("job_dir", str(job.run_dir.relative_to(sweep_dir)))
             self.jobs[trial.number] = job
             todo.append((trial, job))
         write_manifest(sweep_dir, "study", argv, list(self.jobs.values()), **extra)
-        sweep_jobs.launch(self.launcher, [job for _, job in todo])
+        launch.launch(self.launcher, [job for _, job in todo])
         for trial, job in todo:
-            value = self.objective.of_run(job.run_dir) if (job.run_dir / "run.json").is_file() else None
+            value = self.objective.of_run(job.run_dir) if rundir.is_run_dir(job.run_dir) else None
             if value is None:
                 log.warning("study trial %d (job %s) has no objective (run %s); it counts as failed",
                             trial.number, job.name, job.refresh()["status"])

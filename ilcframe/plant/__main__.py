@@ -1,13 +1,16 @@
-"""``python -m ilcframe.rig serve experiment=<name> [overrides] --port P``: serve an experiment's simulated plant
+"""``python -m ilcframe.plant serve experiment=<name> [overrides] --port P``: serve an experiment's simulated plant
 over the plant protocol (``ilcframe.plant``, docs/plant_protocol.md), the twin of a lab's rig.
 
-    python -m ilcframe.rig serve experiment=finger --port 5555
-    python -m ilcframe.rig serve experiment=finger --port 0 --port-file /tmp/rig.port    # a free port, written out
+    python -m ilcframe.plant serve experiment=finger --port 5555
+    python -m ilcframe.plant serve experiment=finger --port 0 --port-file /tmp/rig.port    # a free port, written out
     python -m ilcframe experiment=finger plant.remote=127.0.0.1:5555                     # the campaign against it
 
 The config is composed exactly as the campaign's (same overrides: same plant, same reference), built with
 ``build_experiment``; the server binds 127.0.0.1 unless ``--host`` says otherwise, and then requires ``--token``
 (or ``$ILCFRAME_PLANT_TOKEN``). SIGINT/SIGTERM stop it cleanly. Exit codes: 0 stopped, 2 bad input.
+
+``$ILCFRAME_PLANT_FAULT`` is a test hook (fault injection at a given trial, see :mod:`ilcframe.plant.server`);
+unset, it does nothing.
 """
 
 from __future__ import annotations
@@ -24,7 +27,7 @@ from ilcframe.errors import IlcError
 
 
 def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="python -m ilcframe.rig", description=__doc__.splitlines()[0])
+    p = argparse.ArgumentParser(prog="python -m ilcframe.plant", description=__doc__.splitlines()[0])
     sub = p.add_subparsers(dest="command", required=True)
     s = sub.add_parser("serve", help="serve an experiment's simulated plant")
     s.add_argument("overrides", nargs="*", help="Hydra overrides, e.g. experiment=finger plant.payload_mass=0.2")
@@ -40,7 +43,7 @@ def serve(args: argparse.Namespace) -> int:
     from ilcframe.config.store import compose_config, register_schemas
     from ilcframe.experiment import build_experiment
     from ilcframe.plant.server import PlantServer
-    from ilcframe.runner.atomic import write_bytes_atomic
+    from ilcframe.rundir import write_bytes_atomic
 
     register_schemas()
     experiment = build_experiment(compose_config("config", args.overrides))
@@ -51,7 +54,7 @@ def serve(args: argparse.Namespace) -> int:
     try:
         if args.port_file is not None:
             write_bytes_atomic(args.port_file, f"{server.port}\n".encode())  # never seen half-written
-        logging.getLogger("ilcframe.rig").info("serving experiment %s on tcp://%s:%d", experiment.name, args.host,
+        logging.getLogger("ilcframe.plant").info("serving experiment %s on tcp://%s:%d", experiment.name, args.host,
                                                server.port)
         print(f"tcp://{args.host}:{server.port}", flush=True)
         server.serve(stop)

@@ -1,4 +1,4 @@
-"""Run-directory files other than memory and ledger: run.json, the saved config, summary.json, convergence.png.
+"""What identifies a run: run.json, the saved config ``run_config.yaml``, the config hash and the code it ran.
 
 ``run_config.yaml`` is the fully resolved config the run was started with; resume reads it (not Hydra's
 ``.hydra/config.yaml``, which may hold interpolations such as ``${now:...}``). ``config_hash`` is the sha256 of
@@ -31,10 +31,9 @@ from omegaconf.errors import OmegaConfBaseException
 
 from ilcframe.config.campaign import RESUMABLE_KEYS
 from ilcframe.errors import RunDirError
-from ilcframe.runner.atomic import write_bytes_atomic, write_json_atomic
+from ilcframe.rundir.atomic import write_bytes_atomic, write_json_atomic
+from ilcframe.rundir.layout import RUN_CONFIG, RUN_JSON
 
-RUN_JSON = "run.json"
-RUN_CONFIG = "run_config.yaml"
 NOT_PART_OF_EXPERIMENT = ("resume", *RESUMABLE_KEYS)
 
 
@@ -59,6 +58,13 @@ def experiment_identity(container: dict[str, Any]) -> dict[str, Any]:
     """The flattened config without the keys a resume may change."""
     flat = flatten(copy.deepcopy(container))
     return {k: v for k, v in flat.items() if k not in NOT_PART_OF_EXPERIMENT}
+
+
+def identity_changes(saved: dict[str, Any], new: dict[str, Any]) -> list[str]:
+    """``key: old -> new`` for every key outside the resumable ones that differs between two resolved configs."""
+    old_id, new_id = experiment_identity(saved), experiment_identity(new)
+    keys = sorted(k for k in set(old_id) | set(new_id) if old_id.get(k, "<absent>") != new_id.get(k, "<absent>"))
+    return [f"{k}: {old_id.get(k, '<absent>')!r} -> {new_id.get(k, '<absent>')!r}" for k in keys]
 
 
 def config_hash(container: dict[str, Any]) -> str:

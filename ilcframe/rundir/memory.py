@@ -9,6 +9,8 @@ Layout under ``<run_dir>/memory/``::
 A step directory is written as ``.tmp-000017-<pid>/``, every file fsynced, then renamed into place, so a step
 directory that exists is complete. ``last`` is replaced atomically after the ledger line of that trial is written;
 the ledger is the commit record (see :mod:`ilcframe.runner.manager`), ``last`` a convenience for people and tools.
+Steps newer than the last committed trial, and temporaries a kill left, are listed by :meth:`MemoryStore.uncommitted`
+for a resume to set aside (:mod:`ilcframe.rundir.uncommitted`); the store itself never deletes a step.
 
 Loading checks everything it can against ``meta.json`` (the npz's SHA-256, its keys, each array's shape and dtype)
 and turns every failure (a missing or truncated file, flipped bytes, a meta.json of the wrong JSON types) into a
@@ -28,18 +30,14 @@ from typing import Any
 import numpy as np
 
 from ilcframe.errors import RunDirError
-from ilcframe.runner.atomic import fsync_dir, write_bytes_atomic
-
-Memory = dict[str, np.ndarray]
-
-
-def step_name(k: int) -> str:
-    return f"{k:06d}"
+from ilcframe.experiment import Memory
+from ilcframe.rundir.atomic import fsync_dir, write_bytes_atomic
+from ilcframe.rundir.layout import MEMORY_DIR, step_name
 
 
 class MemoryStore:
     def __init__(self, run_dir: str | os.PathLike):
-        self.root = Path(run_dir) / "memory"
+        self.root = Path(run_dir) / MEMORY_DIR
 
     def path(self, k: int) -> Path:
         return self.root / step_name(k)
@@ -63,8 +61,10 @@ class MemoryStore:
                 "dtypes": {n: a.dtype.str for n, a in arrays.items()}}
         write_bytes_atomic(tmp / "meta.json", (json.dumps(meta, indent=2) + "\n").encode())
         fsync_dir(tmp)
-        if final.exists():  # left by a crash after the rename but before the ledger line: same content, replace
-            shutil.rmtree(final)
+        if final.exists():  # a step the resume did not set aside (a store used outside the trial manager): kept
+            from ilcframe.rundir.uncommitted import set_aside
+
+            set_aside(self.root.parent, [final], f"replaced by a new memory step {step_name(k)}")
         os.replace(tmp, final)
         fsync_dir(self.root)
         return final
@@ -97,16 +97,12 @@ class MemoryStore:
         except (OSError, ValueError):
             return None
 
-    def discard_after(self, k: int) -> list[Path]:
-        """Remove step directories newer than ``k`` and any temporaries (left by a killed trial)."""
-        removed = []
+    def uncommitted(self, k: int) -> list[Path]:
+        """Step directories newer than trial ``k`` and the temporaries of a killed save: what a resume sets aside."""
         if not self.root.exists():
-            return removed
-        for p in self.root.iterdir():
-            if p.name.startswith(".tmp-") or (p.is_dir() and p.name.isdigit() and int(p.name) > k):
-                shutil.rmtree(p, ignore_errors=True)
-                removed.append(p)
-        return removed
+            return []
+        return sorted(p for p in self.root.iterdir()
+                      if p.name.startswith(".tmp-") or (p.is_dir() and p.name.isdigit() and int(p.name) > k))
 
 
 def _check_meta(d: Path, meta: dict[str, Any], memory: Memory) -> None:

@@ -18,8 +18,8 @@ from pathlib import Path
 
 import pandas as pd
 
-from ilcframe.recording.sweep import SUCCEEDED, format_jobs, jobs_frame, load_sweep
-from ilcframe.runner.atomic import write_bytes_atomic
+from ilcframe.rundir import write_bytes_atomic
+from ilcframe.runner.sweep.load import SUCCEEDED, format_jobs, jobs_frame, load_sweep
 
 log = logging.getLogger(__name__)
 

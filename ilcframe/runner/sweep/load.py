@@ -3,7 +3,7 @@ one-row-per-job table (job, overrides, status, trials done, primary metric first
 
     <sweep_dir>/multirun.yaml
                sweep.json  the manifest ilcframe's sweepers write (jobs, overrides, run dir, status); see
-                           ilcframe.runner.sweep_manifest. Jobs that never wrote a run dir are known only there.
+                           ilcframe.runner.sweep.manifest. Jobs that never wrote a run dir are known only there.
                0/ .hydra/overrides.yaml  ("- learner.kLP=0.2", ...), run.json, ledger.jsonl, logs/ ...
                1/ ...
 
@@ -28,7 +28,8 @@ from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException
 
 from ilcframe.errors import IlcError, RunDirError
-from ilcframe.recording.run import HYDRA_OVERRIDES, LEDGER, RUN_JSON, Run, load_run, read_overrides
+from ilcframe.recording.run import Run, load_run, read_overrides
+from ilcframe.rundir import HYDRA_DIR, HYDRA_OVERRIDES, LEDGER, RUN_JSON, SWEEP_MANIFEST, read_ledger
 
 log = logging.getLogger(__name__)
 
@@ -64,7 +65,7 @@ def load_sweep(sweep_dir: str | Path, *, verify_digests: bool = True) -> Sweep:
     if not path.is_dir():
         raise RunDirError(f"sweep directory {path} does not exist (or is not a directory)")
     jobs = sorted(
-        (d for d in path.iterdir() if d.is_dir() and ((d / RUN_JSON).is_file() or (d / ".hydra").is_dir())),
+        (d for d in path.iterdir() if d.is_dir() and ((d / RUN_JSON).is_file() or (d / HYDRA_DIR).is_dir())),
         key=_job_order,
     )
     manifest = read_manifest(path)
@@ -79,7 +80,7 @@ def load_sweep(sweep_dir: str | Path, *, verify_digests: bool = True) -> Sweep:
         job = job_dir.name
         try:
             run = load_run(job_dir, verify_digests=verify_digests)
-            overrides = parse_overrides(run.overrides, job_dir)
+            overrides = override_values(run.overrides, job_dir)
         except IlcError as exc:
             sweep.problems[job] = str(exc)
             # a run that diverged in its first trial has nothing to show: expected in a study, not a damage
@@ -109,7 +110,6 @@ def load_sweep(sweep_dir: str | Path, *, verify_digests: bool = True) -> Sweep:
     return sweep
 
 
-MANIFEST = "sweep.json"
 #: run statuses of a job that has nothing left to do with its config unchanged
 FINISHED = ("done", "converged", "diverged", "stopped")
 #: the statuses after which a sweep counts as successful
@@ -119,7 +119,7 @@ JOB_COLUMNS = ["overrides", "status", "n_done", "n_trials", "metric", "first", "
 
 def read_manifest(sweep_dir: str | Path) -> dict[str, Any] | None:
     """The sweep's manifest (sweep.json) as a dict, or None if it has none; RunDirError if it is unreadable."""
-    p = Path(sweep_dir) / MANIFEST
+    p = Path(sweep_dir) / SWEEP_MANIFEST
     if not p.is_file():
         return None
     try:
@@ -145,16 +145,11 @@ def job_state(run_dir: str | Path) -> dict[str, Any]:
         return state
     info = _try_json(run_dir / RUN_JSON)
     status = info.get("status", "broken")
-    entries = []
     try:
-        for line in (run_dir / "ledger.jsonl").read_text().splitlines():
-            try:
-                entries.append(json.loads(line))
-            except ValueError:
-                break
-    except OSError:
-        pass
-    metric = info.get("primary_metric")  # written by the sweep job; a run started alone has none
+        entries = read_ledger(run_dir / LEDGER, tolerant=True).entries
+    except IlcError:
+        entries = []
+    metric = info.get("primary_metric")  # the trial manager records it (a run made before it did has none)
     if metric is None and entries:
         metric = next(iter(entries[0].get("metrics", {})), None)
     ok = [e["metrics"].get(metric) for e in entries if e.get("status") == "ok" and metric in e.get("metrics", {})]
@@ -178,7 +173,7 @@ def jobs_frame(sweep_dir: str | Path, manifest: dict[str, Any] | None = None, *,
         rows[name] = {c: job.get(c) for c in JOB_COLUMNS} | {"overrides": " ".join(job.get("overrides", []))}
         dirs[name] = path / job.get("run_dir", name)
     for d in path.iterdir():
-        if d.is_dir() and d.name not in rows and ((d / RUN_JSON).is_file() or (d / ".hydra").is_dir()):
+        if d.is_dir() and d.name not in rows and ((d / RUN_JSON).is_file() or (d / HYDRA_DIR).is_dir()):
             rows[d.name] = {"overrides": " ".join(_read_overrides(d)), "status": None, "message": None}
             dirs[d.name] = d
     for name, row in rows.items():
@@ -268,7 +263,7 @@ def _read_overrides(job_dir: Path) -> list[str]:
         return []
 
 
-def parse_overrides(lines: list[str], where: Path | str = "overrides") -> dict[str, Any]:
+def override_values(lines: list[str], where: Path | str = "overrides") -> dict[str, Any]:
     """Hydra override strings -> {key: value} (typed by Hydra's grammar); RunDirError naming ``where``."""
     try:
         parsed = OverridesParser.create().parse_overrides(lines)

@@ -24,12 +24,11 @@ from hydra.core.utils import JobReturn, JobStatus
 from omegaconf import DictConfig, OmegaConf, open_dict
 from omegaconf.errors import OmegaConfBaseException
 
+from ilcframe import rundir
 from ilcframe.config.campaign import RESUMABLE_KEYS
 from ilcframe.errors import ResumeMismatchError
-from ilcframe.recording.sweep import FINISHED
-from ilcframe.runner import rundir
-from ilcframe.runner.sweep_job import identity_changes
-from ilcframe.runner.sweep_manifest import Job
+from ilcframe.runner.sweep.load import FINISHED
+from ilcframe.runner.sweep.manifest import Job
 
 log = logging.getLogger(__name__)
 
@@ -59,7 +58,7 @@ def needs_launch(job: Job, cfg: DictConfig) -> bool:
     new = task_container(cfg)
     if new is None:
         return True  # the job itself checks what it cannot be checked here
-    changes = identity_changes(saved, new)
+    changes = rundir.identity_changes(saved, new)
     if changes:
         raise ResumeMismatchError(
             f"job {job.name} ({' '.join(job.overrides) or 'no overrides'}) holds a run of another experiment: "
@@ -83,8 +82,8 @@ def task_container(cfg: DictConfig) -> dict[str, Any] | None:
 
 def unchanged_and_finished(job: Job) -> bool:
     """The fast path of a re-run: the job's run finished under exactly these overrides (the caller has checked
-    that no config file or schema changed since; see :func:`ilcframe.runner.sweep_fingerprint.fingerprint`)."""
-    from ilcframe.runner.sweep_manifest import saved_overrides
+    that no config file or schema changed since; see :func:`ilcframe.runner.sweep.fingerprint.fingerprint`)."""
+    from ilcframe.runner.sweep.manifest import saved_overrides
 
     saved = saved_overrides(job.run_dir)
     if saved is None or sorted(saved) != sorted(job.overrides):

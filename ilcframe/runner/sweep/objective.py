@@ -26,8 +26,8 @@ from scipy.integrate import trapezoid
 from ilcframe.config.sections import check, typed_section
 from ilcframe.errors import RunDirError
 from ilcframe.recording.run import load_run
-from ilcframe.recording.sweep import SUCCEEDED
-from ilcframe.runner.rundir import read_run_json
+from ilcframe.rundir import read_run_json
+from ilcframe.runner.sweep.load import SUCCEEDED
 
 log = logging.getLogger(__name__)
 

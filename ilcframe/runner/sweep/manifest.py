@@ -22,8 +22,8 @@ from typing import Any
 
 from ilcframe.errors import RunDirError
 from ilcframe.recording.run import HYDRA_OVERRIDES, read_overrides
-from ilcframe.recording.sweep import MANIFEST, job_state, read_manifest
-from ilcframe.runner.atomic import write_json_atomic
+from ilcframe.rundir import SWEEP_MANIFEST, write_json_atomic
+from ilcframe.runner.sweep.load import job_state, read_manifest
 
 VERSION = 1
 
@@ -64,7 +64,7 @@ def write_manifest(sweep_dir: Path, sweeper: str, argv: list[str], jobs: list[Jo
                         **state, "message": job.message if state["status"] == "failed" else state.get("message")})
     now = datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds")
     sweep_dir.mkdir(parents=True, exist_ok=True)
-    write_json_atomic(sweep_dir / MANIFEST, {"version": VERSION, "sweeper": sweeper, "argv": list(argv),
+    write_json_atomic(sweep_dir / SWEEP_MANIFEST, {"version": VERSION, "sweeper": sweeper, "argv": list(argv),
                                              "updated": now, **extra, "jobs": records})
 
 
