@@ -64,6 +64,7 @@ def test_a_whole_arm_build_stops_where_its_checks_end(experiment: str) -> None:
     assert outcome.kind == "validated" and "planner's search" in outcome.detail, outcome
 
 
+@pytest.mark.slow
 @settings(max_examples=150, deadline=None, derandomize=True, database=None,
           suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
 @given(case=cases())
@@ -83,7 +84,8 @@ def test_a_scalar_section_is_a_config_error(experiment: str) -> None:
         assert "config key" in outcome.detail
 
 
-@pytest.mark.parametrize("experiment", EXPERIMENTS)
+@pytest.mark.parametrize("experiment", [pytest.param(e, marks=pytest.mark.slow) if e == "wholearm_asym_hexagon" else e
+                                        for e in EXPERIMENTS])  # the first whole-arm one holds most of their keys
 def test_a_value_outside_its_documented_range_is_a_config_error_naming_the_key(experiment: str) -> None:
     # each (key, schema field, value) once: in the first experiment (in file order) that has it
     earlier = {(c.override, c.rule) for name in EXPERIMENTS[: EXPERIMENTS.index(experiment)]

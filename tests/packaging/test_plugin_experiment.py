@@ -12,6 +12,7 @@ import os
 import subprocess
 import sys
 
+import pytest
 from _support import PLUGIN_SEARCHPATH as SEARCHPATH
 from _support import run_cli
 
@@ -20,6 +21,7 @@ def _trials(run):
     return json.loads((run / "summary.json").read_text())["trials"]
 
 
+@pytest.mark.slow
 def test_plugin_experiment_runs_and_resumes_through_the_cli(plugin_env, tmp_path):
     listed = subprocess.run([sys.executable, "-c", "from ilcframe.experiment import experiment_names as n; print(n())"],
                             capture_output=True, text=True, check=True, env={**os.environ, **plugin_env}).stdout

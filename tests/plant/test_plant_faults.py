@@ -33,6 +33,8 @@ from ilcframe.runner.manager import TrialManager
 from ilcframe.runner.resume import resume_config
 from ilcframe.runner.seeding import trial_rng
 
+pytestmark = pytest.mark.slow  # campaigns against faulty servers; the fast tier skips it
+
 N = 4
 ARGS = ["experiment=finger", "campaign.progress=false", f"campaign.n_trials={N}"]
 TIMEOUT_S = 2.0

@@ -34,6 +34,7 @@ def test_finger_remote_campaign_equals_in_process(tmp_path, rig_thread):
     assert server.n_trials == 3
 
 
+@pytest.mark.slow
 def test_wholearm_remote_campaign_equals_in_process_frames_included(tmp_path, rig_thread, wholearm_args):
     args = [*wholearm_args, "campaign.n_trials=2"]
     server = rig_thread(args)

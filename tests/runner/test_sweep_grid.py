@@ -11,6 +11,8 @@ import json
 import sys
 from pathlib import Path
 
+import pytest
+
 sys.path.insert(0, str(Path(__file__).parent))
 from _support import assert_runs_identical, ledger_entries
 from sweep_toy_cli import SEARCH, toy_cli
@@ -22,6 +24,7 @@ def ledger_len(run: Path) -> int:
     return len((run / "ledger.jsonl").read_text().splitlines())
 
 
+@pytest.mark.slow
 def test_rerun_extends_resume_continues_report_lists_and_a_changed_sweep_is_refused(tmp_path, capsys):
     sweep = tmp_path / "S"
     cmd = ["-m", "experiment=sweep_toy", SEARCH, "learner.gain=0.3,0.6", f"hydra.sweep.dir={sweep}"]
@@ -69,6 +72,7 @@ def test_rerun_extends_resume_continues_report_lists_and_a_changed_sweep_is_refu
     assert p.code == 2 and "campaign.n_trials" in p.err
 
 
+@pytest.mark.slow
 def test_a_finger_sweep_extended_from_3_to_5_trials_equals_one_run_5_straight(tmp_path, capsys):
     # the same 2-job finger sweep twice: run to 3 trials then re-run with 5 (each job extended from its memory after
     # trial 3), and run to 5 in one go; each job's ledger metrics, MCAP logs (sha256) and every memory step's

@@ -4,10 +4,13 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from ilcframe.tendon.bench import main, newest_runs
 from ilcframe.tendon.results import PAPER_WALL_S
 
 
+@pytest.mark.slow
 def test_tendon_bench_prints_a_line_per_campaign_and_the_throughput(capsys, tmp_path):
     main(
         [

@@ -46,6 +46,7 @@ def log_numbers(run_dir: Path) -> dict[str, float]:
     }
 
 
+@pytest.mark.slow
 def test_tendon_notebook_runs_on_small_campaigns(tmp_path):
     nb = nbformat.read(ROOT / "analysis" / "tendon_finger.ipynb", as_version=4)
     nb.cells.append(nbformat.v4.new_code_cell(CLAIMS_PROBE))

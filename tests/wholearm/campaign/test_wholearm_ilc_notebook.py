@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 
 import nbformat
+import pytest
 from _support import ROOT, run_cli
 from nbclient import NotebookClient
 
@@ -18,6 +19,7 @@ SMALL = [
 ]
 
 
+@pytest.mark.slow
 def test_wholearm_notebook_runs_on_a_run_and_a_sweep(tmp_path):
     run, sweep = tmp_path / "run", tmp_path / "sweep"
     p = run_cli([*SMALL, f"hydra.run.dir={run}", "campaign.n_trials=3"], cwd=ROOT)

@@ -41,6 +41,7 @@ def test_heavier_object_measurably_misses(plans, setups, name):
     assert not r.all_subgoals_passed
 
 
+@pytest.mark.slow
 def test_plan_with_a_dynamic_push_executes(dynamic_plan, setups):
     s = setups["asym_hexagon"]
     r = run_open_loop(dynamic_plan, s.rig, s.obj)

@@ -105,6 +105,7 @@ def test_fixture_plans_are_consistent(plans, setups, name):
     check_plan(plans[name], s, Mechanics(s.rig, s.obj))
 
 
+@pytest.mark.slow
 @settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(seed=st.integers(1, 10**6), which=st.sampled_from(["asym_hexagon", "regular_hexagon"]))
 def test_plans_over_seeds_are_consistent(setups, make_task, make_planner, seed, which):

@@ -67,6 +67,7 @@ def _edge_heights(obj, pose: np.ndarray, edge: int) -> np.ndarray:
     return v[:, 1]
 
 
+@pytest.mark.slow
 def test_roll_plan_is_consistent(roll_plan, roll_setup):
     check_plan(roll_plan, roll_setup, Mechanics(roll_setup.rig, roll_setup.obj))
 
