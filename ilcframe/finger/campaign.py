@@ -5,6 +5,10 @@ SPEC §1 eqs. 6–7, on the single direct-drive finger of :mod:`ilcframe.finger.
     u_k(t)       = kP e_k(t) + kD edot_k(t) + tau_k(t),   e_k = theta_d - theta_k   (PD feedback + feedforward)
     tau_{k+1}(t) = Q[ tau_k(t) + kLP e_k(t+1) + kLD (e_k(t+1) - e_k(t)) ],   tau_1 = 0
 
+The learner is the law ``learner.name`` picks from :mod:`ilcframe.learning.registry` (``pd_type`` above by
+default; ``p_type``; ``norm_optimal`` on :func:`~ilcframe.finger.model.lifted_closed_loop`, the model's PD loop),
+given the plant model this experiment declares (:meth:`FingerExperiment.plant_model`).
+
 The reference is rest-to-rest: hold, a quintic from theta_start to theta_end, hold. The PD loop alone leaves
 an error from gravity, joint friction and a tip payload it does not know; the feedforward learns to cancel it.
 The learner sees the encoder (quantised) angle, never the simulator's state; edot uses the desired and measured
@@ -15,6 +19,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from omegaconf import DictConfig
@@ -22,7 +27,8 @@ from omegaconf import DictConfig
 from ilcframe.experiment import check, typed_section
 from ilcframe.finger.model import lifted_closed_loop
 from ilcframe.finger.rig import FingerRigConfig, SingleFingerRig
-from ilcframe.learning.learners import NormOptimalLearner, PDLearnerConfig, PDTypeLearner, make_qfilter
+from ilcframe.learning.learners import PDTypeConfig
+from ilcframe.learning.registry import PlantModel, learner_config, learner_section, make_learner
 from ilcframe.plant.contract import InputSpec, Observer, PlantOutput, run_split_trial
 from ilcframe.signals import TrialRecord, time_grid
 from ilcframe.trajectories import concatenate, hold, quintic
@@ -68,12 +74,20 @@ class FingerModelConfig:
         check(self.viscous_friction >= 0, "viscous_friction", f"must be >= 0, got {self.viscous_friction}")
 
 
+#: the laws the finger's ``learner`` section offers to composition (any registered law can be named; another's
+#: own keys are then added with ``+learner.<key>=``)
+LEARNER_LAWS = ("pd_type", "p_type", "norm_optimal")
+#: the ``learner`` section's schema: ``name`` and the keys of :data:`LEARNER_LAWS`, each with its law's default
+FingerLearnerSection = learner_section(LEARNER_LAWS, default="pd_type", cls_name="FingerLearnerSection",
+                                       module=__name__)
+
+
 @dataclass(frozen=True)
 class FingerExperimentConfig:
     plant: FingerRigConfig = field(default_factory=FingerRigConfig)
     task: FingerTaskConfig = field(default_factory=FingerTaskConfig)
     controller: PDGains = field(default_factory=PDGains)
-    learner: PDLearnerConfig = field(default_factory=PDLearnerConfig)
+    learner: Any = field(default_factory=PDTypeConfig)  # the config dataclass of the law learner.name names
     model: FingerModelConfig = field(default_factory=FingerModelConfig)
 
 
@@ -101,18 +115,21 @@ class FingerExperiment:
         self.t = time_grid(task.duration, dt)
         q, qd, _ = traj.evaluate(self.t)
         self.theta_d, self.omega_d = q[:, 0], qd[:, 0]
-        qf = make_qfilter(cfg.learner.q_filter, 1.0 / dt, "learner")
-        if cfg.learner.name == "norm_optimal":
-            m, g = cfg.model, cfg.controller
-            G = lifted_closed_loop(m.joint_inertia, m.viscous_friction, g.kP, g.kD, dt, self.t.size)
-            self.learner = NormOptimalLearner(cfg.learner, (self.t.size, 1), qf, G=G)
-        else:
-            self.learner = PDTypeLearner(cfg.learner, (self.t.size, 1), qf)
+        self.learner_plant = self.plant_model()
+        self.learner = make_learner(cfg.learner, self.learner_plant, "learner")
         self.plant = FingerPlant(cfg.plant, cfg.controller, self.t.size)
+
+    def plant_model(self) -> PlantModel:
+        """What a learner may know of the loop: N samples of one torque input at ``control_dt``, and the lifted
+        model G (N-1, N-1) of the believed PD loop (``model`` section), u_ff(0..N-2) -> theta(1..N-1) (shift 1),
+        computed only if the law asks for it."""
+        m, g, dt, n = self.cfg.model, self.cfg.controller, self.cfg.plant.control_dt, self.t.size
+        return PlantModel(n_samples=n, n_inputs=1, dt=dt, shift=1, memory_key="feedforward", error_signal="error",
+                          lifted=lambda: lifted_closed_loop(m.joint_inertia, m.viscous_friction, g.kP, g.kD, dt, n))
 
     def plant_inputs(self, memory, k: int) -> dict[str, np.ndarray]:
         """The reference and the learned feedforward trial k sends to the rig, each (N,)."""
-        ff = np.ascontiguousarray(memory[self.learner.key][:, 0], dtype=float)
+        ff = np.ascontiguousarray(memory[self.learner_plant.memory_key][:, 0], dtype=float)
         return {"theta_desired": self.theta_d, "omega_desired": self.omega_d, "feedforward": ff}
 
     def run_trial(self, memory, k: int, rng: np.random.Generator) -> TrialRecord:
@@ -192,6 +209,6 @@ def _typed(sections: dict) -> FingerExperimentConfig:
         plant=typed_section(sections.get("plant"), FingerRigConfig, "plant"),
         task=typed_section(sections.get("task"), FingerTaskConfig, "task"),
         controller=typed_section(sections.get("controller"), PDGains, "controller"),
-        learner=typed_section(sections.get("learner"), PDLearnerConfig, "learner"),
+        learner=learner_config(sections.get("learner"), "learner", FingerLearnerSection, default="pd_type"),
         model=typed_section(sections.get("model"), FingerModelConfig, "model"),
     )

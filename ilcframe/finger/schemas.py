@@ -9,9 +9,8 @@ from ilcframe.config.schema_store import store_schemas
 
 
 def register(store: Any) -> None:
-    from ilcframe.finger.campaign import FingerModelConfig, FingerTaskConfig, PDGains
+    from ilcframe.finger.campaign import FingerLearnerSection, FingerModelConfig, FingerTaskConfig, PDGains
     from ilcframe.finger.rig import FingerRigConfig
-    from ilcframe.learning.learners import PDLearnerConfig
 
     store_schemas(store, "finger", {"plant": FingerRigConfig, "task": FingerTaskConfig, "controller": PDGains,
-                                    "learner": PDLearnerConfig, "model": FingerModelConfig})
+                                    "learner": FingerLearnerSection, "model": FingerModelConfig})

@@ -1,23 +1,28 @@
 """Experiment ``demo_oscillator``: a mass-spring-damper tracking a smooth reference, learned over trials.
 
     m x'' + c x' + k x = f,   f_k(t) = kP (r(t) - x_k(t)) + u_k(t)          (P feedback + feedforward)
-    u_{k+1} = Q[ u_k + kLP e_k(t+1) + kLD (e_k(t+1) - e_k(t)) ]              (PD-type ILC, ilcframe.learning)
+    u_{k+1} = Q[ u_k + kLP e_k(t+1) + kLD (e_k(t+1) - e_k(t)) ]              (PD-type ILC by default)
 
-integrated exactly per sample (zero-order hold, scipy's matrix exponential). Everything it needs from ilcframe is
-public API: the experiment contract, typed config sections, the time grid, the learners.
+integrated exactly per sample (zero-order hold, scipy's matrix exponential). The learning law is the one
+``learner.name`` names in ilcframe's learner registry (``pd_type``, ``p_type``, ``norm_optimal``, or a law another
+package offers); the experiment declares its plant model, the lifted closed loop included, so a model-based law
+can be chosen too. Everything it needs from ilcframe is public API: the experiment contract, typed config
+sections, the time grid, the learner registry.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import ClassVar
+from typing import Any, ClassVar
 
 import numpy as np
 from omegaconf import DictConfig
 from scipy.linalg import expm
 
 from ilcframe.experiment import check, typed_section
-from ilcframe.learning.learners import PDLearnerConfig, PDTypeLearner, make_qfilter
+from ilcframe.learning.learners import PDTypeConfig
+from ilcframe.learning.lifted import lifted_matrix
+from ilcframe.learning.registry import PlantModel, learner_config, make_learner
 from ilcframe.signals import TrialRecord, time_grid
 from ilcframe.trajectories import concatenate, hold, quintic
 
@@ -45,7 +50,7 @@ class PGain:
 class DemoConfig:
     plant: OscillatorConfig = field(default_factory=OscillatorConfig)
     controller: PGain = field(default_factory=PGain)
-    learner: PDLearnerConfig = field(default_factory=PDLearnerConfig)
+    learner: Any = field(default_factory=PDTypeConfig)  # the config of the law learner.name names
 
 
 class DemoOscillator:
@@ -63,8 +68,15 @@ class DemoOscillator:
         b = np.array([[0.0], [1.0 / p.mass_kg]])
         m = expm(np.block([[a, b], [np.zeros((1, 3))]]) * p.dt_s)
         self.Ad, self.Bd = m[:2, :2], m[:2, 2]
-        qf = make_qfilter(cfg.learner.q_filter, 1.0 / p.dt_s, "learner.q_filter.cutoff_hz")
-        self.learner = PDTypeLearner(cfg.learner, (self.t.size, 1), qf)
+        self.learner = make_learner(cfg.learner, self.plant_model(), "learner")
+
+    def plant_model(self) -> PlantModel:
+        """N samples of one force input; lifted model G (N-1, N-1) of the P loop, u(0..N-2) -> x(1..N-1)."""
+        kP, n = self.cfg.controller.kP_N_per_m, self.t.size
+        c = np.array([[1.0, 0.0]])
+        a_cl = self.Ad - kP * np.outer(self.Bd, c[0])  # x+ = Ad x + Bd (kP (r - x0) + u)
+        return PlantModel(n_samples=n, n_inputs=1, dt=self.cfg.plant.dt_s, shift=1,
+                          lifted=lambda: lifted_matrix(a_cl, self.Bd[:, None], c, None, n - 1, relative_degree_shift=1))
 
     def run_trial(self, memory, k: int, rng: np.random.Generator) -> TrialRecord:
         u = memory["feedforward"][:, 0]
@@ -88,5 +100,5 @@ def build(cfg: DictConfig) -> DemoOscillator:
     return DemoOscillator(DemoConfig(
         plant=typed_section(cfg.get("plant"), OscillatorConfig, "plant"),
         controller=typed_section(cfg.get("controller"), PGain, "controller"),
-        learner=typed_section(cfg.get("learner"), PDLearnerConfig, "learner"),
+        learner=learner_config(cfg.get("learner"), "learner", default="pd_type"),
     ))

@@ -1,5 +1,6 @@
 # @package _global_
 # A mass-spring-damper under P feedback learning a force feedforward by PD-type ILC (ilcframe_demo_plugin).
+# Another law: learner.name=<law> without the keys it lacks, e.g. learner.name=p_type '~learner.kLD'.
 experiment_name: demo_oscillator
 
 campaign:
@@ -13,6 +14,7 @@ plant:
 controller:
   kP_N_per_m: 40.0
 learner:
+  name: pd_type
   kLP: 15.0
   kLD: 30.0
   q_filter:

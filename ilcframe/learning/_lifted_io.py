@@ -1,0 +1,43 @@
+"""Shape checks between time-first records and lifted matrices, shared by the lifted ILC laws.
+
+A lifted matrix G (n p, n m) maps u (n, m) to e (n, p), both stacked time-first (row-major flattening, as in
+``ilcframe.learning.lifted``). The record's error must already be aligned with G's rows: for the r-shifted model
+of a relative-degree-r plant that is e(r .. n-1+r), i.e. ``e_record[r:]`` with ``u_record[:n]``, n = N - r.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ilcframe.learning._validate import LearningInputError, as_signal, check_array_finite
+
+
+def as_lifted_matrix(M: object, name: str) -> np.ndarray:
+    """``M`` as a finite, nonempty float matrix."""
+    arr = np.asarray(M, dtype=float)
+    if arr.ndim != 2 or arr.size == 0:
+        raise LearningInputError(f"{name} must be a nonempty lifted matrix (2-D), got shape {arr.shape}")
+    check_array_finite(arr, name)
+    return arr
+
+
+def lifted_record(u_k: object, e_k: object, G: np.ndarray) -> tuple[np.ndarray, np.ndarray, int, bool]:
+    """(u (n m,), e (n p,), m, u_was_1d) from u_k (n,) | (n, m), e_k (n,) | (n, p), checked against G (n p, n m)."""
+    u, u_1d = as_signal(u_k, "u_k")
+    e, _ = as_signal(e_k, "e_k")
+    n, m = u.shape
+    p = e.shape[1]
+    if e.shape[0] != n:
+        raise LearningInputError(f"u_k has {n} samples but e_k has {e.shape[0]}; they must match")
+    if G.shape != (n * p, n * m):
+        raise LearningInputError(
+            f"G is {G.shape}, but u_k {u.shape} and e_k {e.shape} need G of shape {(n * p, n * m)} "
+            "(time-first lifted, rows aligned with e_k: pass e_record[r:] for an r-shifted model)"
+        )
+    return u.reshape(-1), e.reshape(-1), m, u_1d
+
+
+def to_record(v: np.ndarray, m: int, was_1d: bool) -> np.ndarray:
+    """Lifted (n m,) -> (n, m), or (n,) when the input came in 1-D."""
+    out = v.reshape(-1, m)
+    return out[:, 0] if was_1d else out
