@@ -61,7 +61,9 @@ def hydra_task(cfg) -> int:
 
         remove_unstarted(run_dir)
         if hc.mode == RunMode.MULTIRUN:
-            return {"status": "failed", "code": 2, "message": str(e)}
+            from ilcframe.runner.manager import EXIT_CODES
+
+            return {"status": "failed", "code": EXIT_CODES["failed"], "message": str(e)}
         _fail(str(e))
     if hc.mode == RunMode.MULTIRUN:
         return _sweep_job(run_dir, cfg)  # a sweep's job: its own error handling and exit status
@@ -104,7 +106,9 @@ def _sweep_job(run_dir: Path, cfg):
     from ilcframe.runner.sweep.job import run_job
 
     if cfg.get("resume"):
-        return {"status": "failed", "code": 2, "message": "resume=<dir> cannot be combined with -m; "
+        from ilcframe.runner.manager import EXIT_CODES
+
+        return {"status": "failed", "code": EXIT_CODES["failed"], "message": "resume=<dir> cannot be combined with -m; "
                 "use python -m ilcframe resume=<sweep_dir> to continue a sweep"}
     return run_job(run_dir, cfg)
 

@@ -292,8 +292,9 @@ def _run_dirs(d: Path, kind: str) -> list[Path]:
     """``[d]`` for a run; a sweep's job dirs holding run.json, in Hydra's job order (0, 1, ..., 10)."""
     if kind == "run":
         return [d]
-    jobs = [p.parent for p in d.glob(f"*/{RUN_JSON}")]
-    return sorted(jobs, key=lambda j: (0, int(j.name), "") if j.name.isdigit() else (1, 0, j.name))
+    from ilcframe.runner.sweep.load import job_order
+
+    return sorted((p.parent for p in d.glob(f"*/{RUN_JSON}")), key=job_order)
 
 
 def _experiment_of(d: Path, kind: str) -> str | None:

@@ -81,13 +81,10 @@ class Range:
 
 
 def ranged(default: Any = dataclasses.MISSING, *, ge: float | None = None, gt: float | None = None,
-           le: float | None = None, lt: float | None = None, default_factory: Any = dataclasses.MISSING) -> Any:
+           le: float | None = None, lt: float | None = None) -> Any:
     """A dataclass field whose value must lie in the given range: ``n_samples: int = ranged(2000, ge=1)``.
     :func:`typed_section` refuses a value outside it with a ConfigError naming the key and the range."""
-    meta = {"range": Range(ge=ge, gt=gt, le=le, lt=lt)}
-    if default_factory is not dataclasses.MISSING:
-        return dataclasses.field(default_factory=default_factory, metadata=meta)
-    return dataclasses.field(default=default, metadata=meta)
+    return dataclasses.field(default=default, metadata={"range": Range(ge=ge, gt=gt, le=le, lt=lt)})
 
 
 def field_range(schema: Any, name: str) -> Range | None:

@@ -113,14 +113,13 @@ class FeedforwardLearner:
     qfilter: Callable[[np.ndarray], np.ndarray] | None = None
     key: str = "feedforward"
     error_signal: str = "error"
-    error_channels: int | None = None  # p (None: m)
+    error_channels: int = 1  # p
 
     def initial(self) -> Memory:
         return {self.key: np.zeros(self.shape)}
 
     def update(self, memory: Memory, record: TrialRecord, k: int) -> Memory:
-        p = self.shape[1] if self.error_channels is None else self.error_channels
-        u, e = memory[self.key], record.signals[self.error_signal].reshape(self.shape[0], p)
+        u, e = memory[self.key], record.signals[self.error_signal].reshape(self.shape[0], self.error_channels)
         nxt = self.law(u, e)
         if self.qfilter is not None:
             nxt = self.qfilter(nxt)
@@ -129,7 +128,7 @@ class FeedforwardLearner:
 
 def _learner(law: Law, q_filter: QFilterConfig, plant: PlantModel) -> FeedforwardLearner:
     return FeedforwardLearner(law, plant.shape, make_qfilter(q_filter, 1.0 / plant.dt), plant.memory_key,
-                              plant.error_signal, plant.n_outputs)
+                              plant.error_signal, plant.outputs)
 
 
 def build_p_type(cfg: PTypeConfig, plant: PlantModel) -> FeedforwardLearner:

@@ -16,7 +16,6 @@ JSON, frames or bytes missing, a field missing or of the wrong type, an unknown 
 from __future__ import annotations
 
 import itertools
-import json
 import logging
 import math
 import os
@@ -28,7 +27,7 @@ import numpy as np
 import zmq
 
 from ilcframe.errors import PlantError, PlantLostError, PlantRefusedError, PlantReplyError
-from ilcframe.plant.codec import ProtocolError, decode, encode
+from ilcframe.plant.codec import ProtocolError, decode, encode, header_id
 from ilcframe.plant.contract import Observer, PlantOutput
 from ilcframe.plant.link import PlantLink, parse_address
 from ilcframe.signals import CameraFrame
@@ -165,7 +164,7 @@ class PlantClient:
             try:
                 head, arrays, blobs = decode(message)
             except ProtocolError as e:
-                stale = _peek_id(message)
+                stale = header_id(message)
                 if isinstance(stale, str) and stale != rid:
                     self._ignore(what, stale, rid)
                     continue
@@ -196,15 +195,6 @@ class PlantClient:
     def _ignore(self, what: str, stale: str, rid: str) -> None:
         self.n_ignored += 1
         log.warning("%s: ignored a late reply (id %s) to an abandoned attempt; waiting for id %s", what, stale, rid)
-
-
-def _peek_id(message) -> Any:
-    """The id in a message's header that failed to decode, if its first frame is a JSON object at all."""
-    try:
-        head = json.loads(message[0].bytes)
-        return head.get("id") if isinstance(head, dict) else None
-    except (IndexError, ValueError, AttributeError):
-        return None
 
 
 def _bad_reply(head: Mapping[str, Any], kind: Any, final: str, k: int | None, blobs) -> str | None:

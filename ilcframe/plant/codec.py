@@ -87,6 +87,16 @@ def decode_header(frame: Any) -> dict[str, Any]:
     return head
 
 
+def header_id(frames: Sequence[Any]) -> Any:
+    """The ``id`` of a message that failed to decode, if its first frame is a JSON object at all (so a reply or an
+    error can still be matched to its request); None otherwise."""
+    try:
+        head = json.loads(frames[0].bytes)
+        return head.get("id") if isinstance(head, dict) else None
+    except (IndexError, ValueError, AttributeError):
+        return None
+
+
 def decode(frames: Sequence[Any]) -> tuple[dict[str, Any], dict[str, np.ndarray], list[tuple[dict, bytes]]]:
     """(header, arrays by name, [(blob descriptor, bytes)]) of one message's frames."""
     if not frames:

@@ -35,7 +35,6 @@ from __future__ import annotations
 
 import hmac
 import ipaddress
-import json
 import logging
 import os
 import signal
@@ -49,7 +48,7 @@ import numpy as np
 import zmq
 
 from ilcframe.errors import ConfigError, IlcError, PlantRefusedError
-from ilcframe.plant.codec import VERSION, ProtocolError, decode, encode, frame_blobs, rng_from_seed
+from ilcframe.plant.codec import VERSION, ProtocolError, decode, encode, frame_blobs, header_id, rng_from_seed
 from ilcframe.plant.contract import SplitExperiment, check_request
 
 log = logging.getLogger(__name__)
@@ -189,7 +188,7 @@ class PlantServer:
             else:
                 raise ProtocolError("bad_request", f"unknown message type {kind!r} (hello, trial)")
         except ProtocolError as e:
-            self._error(peer, rid if rid is not None else _request_id(frames), e.reason, e.detail)
+            self._error(peer, rid if rid is not None else header_id(frames), e.reason, e.detail)
         except PlantRefusedError as e:
             self._error(peer, rid, e.reason, e.detail)
         except _TrialTimeout as e:
@@ -314,15 +313,6 @@ def _malformed(variant: str, header: dict[str, Any], arrays: Mapping[str, np.nda
     elif variant == "id":
         del changed["id"]
     return encode(changed, arrays, blobs)
-
-
-def _request_id(frames) -> Any:
-    """The id of a request that failed to decode, if its header is JSON at all (so the client can match the error)."""
-    try:
-        head = json.loads(frames[0].bytes)
-        return head.get("id") if isinstance(head, dict) else None
-    except (IndexError, ValueError, AttributeError):
-        return None
 
 
 def _json_floats(values: dict[str, list[float]]) -> dict[str, list[float | None]]:

@@ -38,8 +38,7 @@ def exclusive(directory: str | os.PathLike) -> Iterator[Path]:
             fcntl.flock(f.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:
             f.seek(0)
-            raise RunDirError(f"{directory} is in use by another process ({_describe(f.read())}); wait for it to "
-                              "finish or stop it, then run the command again") from None
+            raise _in_use(directory, f.read()) from None
         except OSError as e:
             if e.errno in (errno.ENOLCK, errno.EOPNOTSUPP, errno.ENOSYS):
                 raise RunDirError(f"{directory}: this filesystem does not support file locks ({e.strerror}), so "
@@ -67,11 +66,15 @@ def check_free(directory: str | os.PathLike) -> None:
         try:
             fcntl.flock(f.fileno(), fcntl.LOCK_SH | fcntl.LOCK_NB)
         except BlockingIOError:
-            raise RunDirError(f"{directory} is in use by another process ({_describe(f.read())}); wait for it to "
-                              "finish or stop it, then run the command again") from None
+            raise _in_use(directory, f.read()) from None
         except OSError:
             return  # no locks on this filesystem: exclusive() says so
         fcntl.flock(f.fileno(), fcntl.LOCK_UN)
+
+
+def _in_use(directory: Path | str, holder: str) -> RunDirError:
+    return RunDirError(f"{directory} is in use by another process ({_describe(holder)}); wait for it to finish or "
+                       "stop it, then run the command again")
 
 
 def _describe(text: str) -> str:

@@ -10,7 +10,6 @@ before launching and after every batch, and ``sweep.png`` at the end; the outcom
 
 from __future__ import annotations
 
-import contextlib
 import logging
 from pathlib import Path
 from typing import Any
@@ -19,8 +18,7 @@ from hydra._internal.core_plugins.basic_sweeper import BasicSweeper
 from hydra.core.override_parser.overrides_parser import OverridesParser
 from omegaconf import OmegaConf
 
-from ilcframe import rundir
-from ilcframe.errors import IlcError, RunDirError
+from ilcframe.errors import IlcError
 from ilcframe.runner.sweep import launch, report
 from ilcframe.runner.sweep.fingerprint import fingerprint
 from ilcframe.runner.sweep.load import read_manifest
@@ -37,15 +35,8 @@ def sweep_argv(config) -> list[str]:
 class ResumableSweeper(BasicSweeper):
     def sweep(self, arguments: list[str]) -> Any:
         assert self.config is not None and self.launcher is not None and self.hydra_context is not None
-        report.LAST = None
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
-        with contextlib.ExitStack() as held:
-            try:
-                held.enter_context(rundir.exclusive(sweep_dir))  # one driver per sweep dir
-            except RunDirError as e:
-                report.refused(sweep_dir, str(e))
-                return []
-            return self._sweep(sweep_dir, arguments)
+        return report.driving(sweep_dir, lambda: self._sweep(sweep_dir, arguments), when_refused=[])
 
     def _sweep(self, sweep_dir: Path, arguments: list[str]) -> Any:
         argv = sweep_argv(self.config)

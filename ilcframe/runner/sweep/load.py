@@ -66,7 +66,7 @@ def load_sweep(sweep_dir: str | Path, *, verify_digests: bool = True) -> Sweep:
         raise RunDirError(f"sweep directory {path} does not exist (or is not a directory)")
     jobs = sorted(
         (d for d in path.iterdir() if d.is_dir() and ((d / RUN_JSON).is_file() or (d / HYDRA_DIR).is_dir())),
-        key=_job_order,
+        key=job_order,
     )
     manifest = read_manifest(path)
     if not jobs and not manifest:
@@ -182,7 +182,7 @@ def jobs_frame(sweep_dir: str | Path, manifest: dict[str, Any] | None = None, *,
         elif row.get("status") is None:
             row["status"] = "pending"
     frame = pd.DataFrame.from_dict(rows, orient="index", columns=JOB_COLUMNS)
-    frame = frame.loc[sorted(frame.index, key=lambda j: _job_order(Path(j)))]
+    frame = frame.loc[sorted(frame.index, key=lambda j: job_order(Path(j)))]
     frame.index.name = "job"
     return frame
 
@@ -295,6 +295,6 @@ def _job_frame(job: str, run: Run, overrides: dict[str, Any]) -> pd.DataFrame:
     return frame
 
 
-def _job_order(d: Path) -> tuple[int, int, str]:
+def job_order(d: Path) -> tuple[int, int, str]:
     # Hydra numbers jobs 0, 1, ..., 10: numeric order, then any other names alphabetically.
     return (0, int(d.name), "") if d.name.isdigit() else (1, 0, d.name)

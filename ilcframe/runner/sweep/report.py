@@ -10,15 +10,19 @@ anything else as categories).
 
 from __future__ import annotations
 
+import contextlib
 import io
 import logging
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import pandas as pd
 
-from ilcframe.rundir import write_bytes_atomic
+from ilcframe.errors import RunDirError
+from ilcframe.rundir import exclusive, write_bytes_atomic
 from ilcframe.runner.sweep.load import SUCCEEDED, format_jobs, jobs_frame, load_sweep
 
 log = logging.getLogger(__name__)
@@ -38,6 +42,20 @@ class SweepOutcome:
 
 #: the outcome of the last sweep run in this process, read by the CLI once Hydra returns
 LAST: SweepOutcome | None = None
+
+
+def driving(sweep_dir: Path, sweep: Callable[[], Any], when_refused: Any) -> Any:
+    """Run ``sweep()`` as the one driver of ``sweep_dir`` (its lock held); another driver there: refused, and
+    ``when_refused`` is returned to Hydra."""
+    global LAST
+    LAST = None
+    with contextlib.ExitStack() as held:
+        try:
+            held.enter_context(exclusive(sweep_dir))
+        except RunDirError as e:
+            refused(sweep_dir, str(e))
+            return when_refused
+        return sweep()
 
 
 def refused(sweep_dir: Path, error: str) -> SweepOutcome:

@@ -19,7 +19,6 @@ Resume (the same command with the same ``hydra.sweep.dir``, or ``resume=<sweep_d
 
 from __future__ import annotations
 
-import contextlib
 import json
 import logging
 from pathlib import Path
@@ -33,7 +32,7 @@ from optuna.distributions import distribution_to_json
 from optuna.trial import TrialState
 
 from ilcframe import rundir
-from ilcframe.errors import IlcError, ResumeMismatchError, RunDirError
+from ilcframe.errors import IlcError, ResumeMismatchError
 from ilcframe.runner.sweep import launch, report
 from ilcframe.runner.sweep.grid import sweep_argv
 from ilcframe.runner.sweep.manifest import Job, write_manifest
@@ -65,15 +64,8 @@ class StudySweeper:
 
     # ------------------------------------------------------------------ the study
     def sweep(self, arguments: list[str]) -> Any:
-        report.LAST = None
         sweep_dir = Path(str(self.config.hydra.sweep.dir))
-        with contextlib.ExitStack() as held:
-            try:
-                held.enter_context(rundir.exclusive(sweep_dir))  # one driver per study
-            except RunDirError as e:
-                report.refused(sweep_dir, str(e))
-                return None
-            return self._sweep(sweep_dir, arguments)
+        return report.driving(sweep_dir, lambda: self._sweep(sweep_dir, arguments), when_refused=None)
 
     def _sweep(self, sweep_dir: Path, arguments: list[str]) -> Any:
         sweep_dir.mkdir(parents=True, exist_ok=True)
