@@ -78,6 +78,15 @@ def error_lines(p: subprocess.CompletedProcess) -> list[str]:
 
 
 # ------------------------------------------------------------------------------------- the executed notebook
+def executed(args: list[str], out: Path, cwd: Path, env: dict[str, str] | None = None):
+    """``python -m ilcframe.notebook ARGS --out OUT`` must succeed with every cell run cleanly; the notebook."""
+    p = notebook_cli([*args, "--out", str(out)], cwd=cwd, env=env)
+    assert p.returncode == 0, p.stderr[-3000:]
+    nb = read_nb(out)
+    assert_executed_cleanly(nb)
+    return nb
+
+
 def read_nb(path: Path):
     return nbformat.read(str(path), as_version=4)
 
@@ -204,20 +213,14 @@ def test_general_notebook_in_jupyter_on_a_run_and_a_sweep(finger_run, finger_swe
 
 def test_cli_on_a_wholearm_run_general_and_area_notebook(wholearm_run, tmp_path):
     out = tmp_path / "wholearm.ipynb"
-    p = notebook_cli([str(wholearm_run), "--out", str(out)], cwd=tmp_path)
-    assert p.returncode == 0, p.stderr[-3000:]
-    nb = read_nb(out)
-    assert_executed_cleanly(nb)
+    nb = executed([str(wholearm_run)], out, tmp_path)
     assert_run_figures(nb, wholearm_run)
     assert any(f.get("section") == "frames" for f in figures(nb))  # the camera frames the trials hold
     assert "no sweep given" in text(nb)
     assert nb.metadata["ilcframe"]["run"] == str(wholearm_run.resolve())
 
     area = tmp_path / "area.ipynb"
-    p = notebook_cli([str(wholearm_run), "--notebook", "wholearm", "--out", str(area)], cwd=tmp_path)
-    assert p.returncode == 0, p.stderr[-3000:]
-    nb = read_nb(area)
-    assert_executed_cleanly(nb)
+    nb = executed([str(wholearm_run), "--notebook", "wholearm"], area, tmp_path)
     assert len(figures(nb)) >= 5  # RMS per trial, poses, torques, velocity finger, contacts + frame
 
 
@@ -267,10 +270,7 @@ def test_cli_on_a_sweep_dir_shows_the_sweep_and_its_best_job(finger_sweep, tmp_p
             for d in (p.parent for p in finger_sweep.glob("*/run.json"))}
     best = min(last, key=last.get)
     out = tmp_path / "sweep.ipynb"
-    p = notebook_cli([str(finger_sweep), "--out", str(out)], cwd=tmp_path)
-    assert p.returncode == 0, p.stderr[-3000:]
-    nb = read_nb(out)
-    assert_executed_cleanly(nb)
+    nb = executed([str(finger_sweep)], out, tmp_path)
     assert f"the run sections show job {best} " in text(nb)
     assert_run_figures(nb, finger_sweep / best)
     assert_sweep_figures(nb, finger_sweep, ["learner.kLP"])
@@ -279,20 +279,14 @@ def test_cli_on_a_sweep_dir_shows_the_sweep_and_its_best_job(finger_sweep, tmp_p
 
 def test_cli_on_a_plugin_experiment_run(plugin_run, plugin_env, tmp_path):
     out = tmp_path / "plugin.ipynb"
-    p = notebook_cli([str(plugin_run), "--out", str(out)], cwd=tmp_path, env=plugin_env)
-    assert p.returncode == 0, p.stderr[-3000:]
-    nb = read_nb(out)
-    assert_executed_cleanly(nb)
+    nb = executed([str(plugin_run)], out, tmp_path, env=plugin_env)
     assert "demo_oscillator" in text(nb)
     assert_run_figures(nb, plugin_run)
 
 
 def test_cli_on_a_run_with_3d_signals_a_failed_trial_and_a_primary_declared_second(synthetic_run, tmp_path):
     out = tmp_path / "synthetic.ipynb"
-    p = notebook_cli([str(synthetic_run), "--out", str(out)], cwd=tmp_path)
-    assert p.returncode == 0, p.stderr[-3000:]
-    nb = read_nb(out)
-    assert_executed_cleanly(nb)
+    nb = executed([str(synthetic_run)], out, tmp_path)
     assert_run_figures(nb, synthetic_run)  # peak_m first, 7 metrics in 2 figures, 3-D and wide signals
     by_signal = {f["signal"]: f for f in figures(nb) if f.get("section") == "signals"}
     assert by_signal["grid"]["channels"] == ["grid[0,0]", "grid[0,1]", "grid[0,2]", "grid[1,0]", "grid[1,1]",
@@ -306,10 +300,7 @@ def test_cli_tendon_notebook_on_a_tendon_ilc_run(tmp_path):
     run = tmp_path / "run"
     _campaign(["experiment=tendon_tap_ilc", f"hydra.run.dir={run}", "campaign.n_trials=2"], tmp_path)
     out = tmp_path / "tendon.ipynb"
-    p = notebook_cli([str(run), "--notebook", "tendon_finger", "--out", str(out)], cwd=tmp_path)
-    assert p.returncode == 0, p.stderr[-3000:]
-    nb = read_nb(out)
-    assert_executed_cleanly(nb)
+    nb = executed([str(run), "--notebook", "tendon_finger"], out, tmp_path)
     assert "no tap runs" in text(nb)  # a tendon_tap_ilc run feeds the learning section only
     ilc_cell = next(c for c in nb.cells if c.cell_type == "code" and c.source.startswith("if ILC:"))
     assert sum("image/png" in o.get("data", {}) for o in ilc_cell.outputs) == 1
