@@ -16,11 +16,16 @@ package's and any ``hydra.searchpath=[file:///your/dir]``) with
 ``rig_overrides`` / ``object_overrides`` merged on top; the plan records the result and its hashes, and
 :func:`~ilcframe.wholearm.planning.plan_file.load_plan` refuses it for any other rig or object. A task without a plan
 in its budget exits with status 2 and the planner's explanation
-(:class:`~ilcframe.errors.InfeasiblePlanError`).
+(:class:`~ilcframe.errors.InfeasiblePlanError`), and writes ``plan_failed.json`` into ``out_dir``: the task, planner,
+rig and object configs, the diagnosis (message, ``why``, the closest subgoal), the search statistics, the network
+and the path to the closest subgoal, with ``network.png`` and ``contact_states.png`` of them (a task whose grasp
+no placement holds has no network: the file then holds the configs and the message). A later successful plan in
+the same ``out_dir`` removes it. The search logs its progress every few seconds.
 """
 
 from __future__ import annotations
 
+import json
 import logging
 import sys
 from pathlib import Path
@@ -29,12 +34,14 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from ilcframe.config.store import check_before_hydra
-from ilcframe.errors import IlcError
+from ilcframe.errors import IlcError, InfeasiblePlanError
 from ilcframe.experiment import typed_section
 from ilcframe.wholearm.planning.config import PlannerConfig, TaskConfig
 from ilcframe.wholearm.planning.task import load_group
 
 log = logging.getLogger("ilcframe.plan")
+#: what ``python -m ilcframe.plan`` writes for a task without a plan
+PLAN_FAILED_JSON = "plan_failed.json"
 
 
 def run(cfg: DictConfig) -> Path:
@@ -47,8 +54,14 @@ def run(cfg: DictConfig) -> Path:
     planner = typed_section(cfg.planner, PlannerConfig, "planner")
     rig = OmegaConf.merge(load_group("rig", task.rig), cfg.get("rig_overrides") or {})
     obj = OmegaConf.merge(load_group("object", task.object), cfg.get("object_overrides") or {})
-    bundle = plan_task(task, planner, rig, obj)
     out = Path(cfg.out_dir)
+    failed = out / PLAN_FAILED_JSON
+    try:
+        bundle = plan_task(task, planner, rig, obj)
+    except InfeasiblePlanError as e:
+        write_failure(e, task, planner, out, bool(cfg.get("figures", True)))
+        raise
+    failed.unlink(missing_ok=True)
     jpath, npath = save_plan(bundle, out / "plan")
     log.info("plan written to %s and %s", jpath, npath)
     if cfg.get("figures", True):
@@ -65,6 +78,27 @@ def run(cfg: DictConfig) -> Path:
         bundle.info["planning_time_s"],
     )
     return jpath
+
+
+def write_failure(e: InfeasiblePlanError, task: TaskConfig, planner: PlannerConfig, out: Path, figures: bool) -> None:
+    """``plan_failed.json`` (and the failure figures where the search grew a network) for a task without a plan."""
+    import dataclasses
+
+    from ilcframe.rundir.atomic import write_bytes_atomic
+    from ilcframe.wholearm.planning.figures import write_failure_figures
+
+    info = getattr(e, "info", None) or {
+        "task": dataclasses.asdict(task),
+        "planner": dataclasses.asdict(planner),
+        "failed": True,
+        "message": str(e),
+    }
+    out.mkdir(parents=True, exist_ok=True)
+    write_bytes_atomic(out / PLAN_FAILED_JSON, (json.dumps(info, indent=1) + "\n").encode())
+    log.error("the diagnosis is in %s", out / PLAN_FAILED_JSON)
+    if figures and "network" in info:
+        for p in write_failure_figures(info, out):
+            log.info("figure %s", p)
 
 
 def _task(cfg: DictConfig) -> None:

@@ -8,14 +8,18 @@ every edge for these sizes). Vertices are given about the centroid, counter-cloc
 
 Tasks, each on a statically stable resting edge (the centre of mass above the edge's interior):
 
-- ``tilt``: on the default rig (``two_finger``), from resting on the edge at x = 0 to the same edge turned by
-  8-15 deg about one of its two floor vertices (either sign: counter-clockwise about the first, clockwise about
-  the second vertex), at x = 0, with at least one control-mode swap;
+- ``tilt``: on the default rig (``two_finger``), from resting on the edge to the same edge turned by 8-15 deg about
+  one of its two floor vertices (either sign: counter-clockwise about the first, clockwise about the second
+  vertex), with at least one control-mode swap; both grasps ``auto``: the goal where the links hold the tilted
+  object nearest x = 0, the start where they hold it resting nearest the goal
+  (:mod:`ilcframe.wholearm.planning.grasp_choice`);
 - ``roll``: on the stop rig (``two_finger_stop_left``, stop face at x = -0.02 m), from resting on the edge with
   the previous edge 0.6 mm right of the stop's top corner, to resting on the previous edge with the edge before
   it against that corner (a counter-clockwise roll about the edge's first vertex, as ``asym_hexagon_roll``).
 
-:func:`random_suite` returns (task, object section, rig name) triples for
+A draw whose G_init no placement on the rig holds (the grasp scan shows it) is redrawn and counted
+(:attr:`RandomSuite.redrawn`); a goal that no placement holds is kept: the planner reports it as the reason of
+its failure. :func:`draw_suite` returns the tasks (task config, object section, rig name) for
 :func:`ilcframe.wholearm.planning.planner.plan_task`; ``python -m ilcframe.bench planner --suite random`` plans
 them and reports, for each failure, the planner's diagnosis.
 """
@@ -138,8 +142,8 @@ def tilt_task(rng: np.random.Generator, obj_section: dict[str, Any], name: str) 
         name=name,
         rig=TILT_RIG,
         object=obj_section["name"],
-        initial=GraspConfig(rest_edge=e, x_m=0.0),
-        goal=GoalConfig(rest_edge=e, x_m=0.0, tilt_deg=round(tilt, 3), min_swaps=1),
+        initial=GraspConfig(rest_edge=e, x_m=0.0, grasp="auto"),
+        goal=GoalConfig(rest_edge=e, x_m=0.0, tilt_deg=round(tilt, 3), min_swaps=1, grasp="auto"),
     )
 
 
@@ -165,30 +169,51 @@ def roll_task(rng: np.random.Generator, obj_section: dict[str, Any], name: str) 
     )
 
 
-def random_suite(seed: int, n_tilt: int, n_roll: int) -> list[RandomTask]:
+@dataclass(frozen=True)
+class RandomSuite:
+    """The drawn tasks, and how many draws were redrawn because no grasp on the rig holds their G_init (by kind)."""
+
+    tasks: list[RandomTask]
+    redrawn: dict[str, int]
+
+
+def draw_suite(seed: int, n_tilt: int, n_roll: int) -> RandomSuite:
     """``n_tilt`` tilt and ``n_roll`` roll tasks on fresh random objects from ``np.random.default_rng(seed)``
-    (an object without a suitable edge, or whose G_init cannot be closed on the rig, is redrawn)."""
+    (an object without a suitable edge is drawn again; one whose G_init no grasp holds is redrawn and counted)."""
     rng = np.random.default_rng(seed)
     out: list[RandomTask] = []
+    redrawn = {"tilt": 0, "roll": 0}
     for kind, count, make, rig in (("tilt", n_tilt, tilt_task, TILT_RIG), ("roll", n_roll, roll_task, ROLL_RIG)):
         k = 0
         while k < count:
             name = f"random_{kind}_{seed}_{k}"
             sec = object_section(rng, f"polygon_{kind}_{seed}_{k}")
             task = make(rng, sec, name)
-            if task is not None and _sets_up(task, sec):
+            if task is None:
+                continue
+            if _sets_up(task, sec):
                 out.append(RandomTask(kind, task, sec, rig))
                 k += 1
-    return out
+            else:
+                redrawn[kind] += 1
+    return RandomSuite(out, redrawn)
+
+
+def random_suite(seed: int, n_tilt: int, n_roll: int) -> list[RandomTask]:
+    """The tasks of :func:`draw_suite`."""
+    return draw_suite(seed, n_tilt, n_roll).tasks
 
 
 def _sets_up(task: TaskConfig, obj_section: dict[str, Any]) -> bool:
-    """G_init can be built (fingers reach the object, its contacts close): else the task is redrawn."""
-    from ilcframe.errors import IlcError
+    """G_init can be built and held on the rig (else the task is redrawn); a goal no grasp holds is kept."""
+    from ilcframe.errors import ConfigError, GeometryError
+    from ilcframe.wholearm.planning.grasp_choice import NoGraspError
     from ilcframe.wholearm.planning.task import setup_task
 
     try:
         setup_task(task, None, obj_section)
-    except IlcError:
+    except NoGraspError as e:
+        return e.which == "goal"
+    except (ConfigError, GeometryError):
         return False
     return True

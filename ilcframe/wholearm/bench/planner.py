@@ -29,6 +29,7 @@ from ilcframe.bench._util import emit
 from ilcframe.errors import InfeasiblePlanError
 from ilcframe.experiment import typed_section
 from ilcframe.wholearm.planning.config import PlannerConfig, TaskConfig
+from ilcframe.wholearm.planning.diagnosis import why_line
 from ilcframe.wholearm.planning.open_loop import run_open_loop
 from ilcframe.wholearm.planning.planner import plan_task
 from ilcframe.wholearm.planning.task import load_group, setup_task
@@ -156,16 +157,13 @@ def bench_task(
     )
 
 
-def why_line(message: str) -> str | None:
-    """The planner's named reason of a failed search (its "why:" line), None if it has none."""
-    return next((x[len("why: ") :] for x in message.splitlines() if x.startswith("why: ")), None)
-
-
 def bench_random(seed: int, n_tilt: int, n_roll: int, planner: str) -> None:
     """The random suite (module docstring): one line per task, one summary line."""
-    from ilcframe.wholearm.random_tasks import random_suite
+    from ilcframe.wholearm.planning.grasp_choice import NoGraspError
+    from ilcframe.wholearm.random_tasks import draw_suite
 
-    suite = random_suite(seed, n_tilt, n_roll)
+    drawn = draw_suite(seed, n_tilt, n_roll)
+    suite = drawn.tasks
     cfg = _planner(planner, 0)
     rows = []
     for rt in suite:
@@ -176,11 +174,12 @@ def bench_random(seed: int, n_tilt: int, n_roll: int, planner: str) -> None:
             row.update(success=True, swaps=b.info["n_swaps"], modes=sorted(set(b.plan.mode_names())))
         except InfeasiblePlanError as e:
             row.update(success=False, reason=str(e).splitlines()[0], why=why_line(str(e)))
+            row["goal_not_held"] = isinstance(e, NoGraspError) and e.which == "goal"
         row["wall_s"] = round(time.perf_counter() - t0, 3)
         rows.append(row)
         emit("planner_random_task", **row)
     ok = [r for r in rows if r["success"]]
-    named = [r for r in rows if not r["success"] and r.get("why")]
+    named = [r for r in rows if not r["success"] and (r.get("why") or r.get("goal_not_held"))]
     emit(
         "planner_random",
         seed=seed,
@@ -192,6 +191,8 @@ def bench_random(seed: int, n_tilt: int, n_roll: int, planner: str) -> None:
         success_tilt=sum(r["success"] for r in rows if r["kind"] == "tilt"),
         success_roll=sum(r["success"] for r in rows if r["kind"] == "roll"),
         failed_with_named_reason=len(named),
+        goal_not_held=sum(bool(r.get("goal_not_held")) for r in rows),
+        redrawn_no_grasp=drawn.redrawn,
         planned_or_named_rate=round((len(ok) + len(named)) / max(len(rows), 1), 3),
         wall_s_mean_success=round(float(np.mean([r["wall_s"] for r in ok])), 3) if ok else None,
         wall_s_mean=round(float(np.mean([r["wall_s"] for r in rows])), 3) if rows else None,

@@ -25,12 +25,23 @@ PLANNER_TIE_BREAKS = (*TIE_BREAKS, *PLANNER_ONLY_TIE_BREAKS)
 SELECTIONS = ("subgoal", "cell")
 
 
+#: how a task's grasp is placed: "fixed" (at ``x_m``) or "auto" (where the links hold the object, chosen by the
+#: planner: :mod:`ilcframe.wholearm.planning.grasp_choice`)
+GRASPS = ("fixed", "auto")
+
+
 @dataclass(frozen=True)
 class GraspConfig:
-    """The object resting on ``rest_edge`` (edge i: vertex i to i+1), its frame origin at x = ``x_m``."""
+    """The object resting on ``rest_edge`` (edge i: vertex i to i+1), its frame origin at x = ``x_m``; with
+    ``grasp: auto`` the planner picks the origin x instead (where both links touch it, apart, within their
+    joint limits, and a torque holds it), nearest the goal's x for G_init and nearest ``x_m`` for G_goal."""
 
     rest_edge: int = 4
     x_m: float = 0.0
+    grasp: str = "fixed"
+
+    def __post_init__(self) -> None:
+        check(self.grasp in GRASPS, "grasp", repr(self.grasp), ", ".join(GRASPS))
 
 
 @dataclass(frozen=True)
@@ -53,6 +64,7 @@ class GoalConfig(GraspConfig):
     min_mode_switches: int | None = None
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         check(self.tol_position_m > 0, "tol_position_m", f"must be > 0, got {self.tol_position_m}")
         check(
             self.tol_orientation_deg > 0,

@@ -12,7 +12,8 @@
   control-mode swaps (black dashed) and manipulation-mode changes (grey dotted) as vertical lines; below,
   the desired object pose.
 
-Everything draws on its own Agg canvas (no pyplot state).
+A failed search (``plan_failed.json``, :func:`write_failure_figures`) gets the first two, with the path to its
+closest subgoal in place of the plan's. Everything draws on its own Agg canvas (no pyplot state).
 """
 
 from __future__ import annotations
@@ -50,8 +51,8 @@ def _canvas(w: float, h: float) -> Figure:
     return fig
 
 
-def network_figure(bundle: PlanBundle, path: Path) -> Path:
-    info = bundle.info
+def network_figure(info: dict, path: Path) -> Path:
+    """Fig. 5 of a plan's (or a failed search's) info: the path drawn is the plan's (the closest subgoal's)."""
     nodes = info["network"]
     fig = _canvas(7.5, 5.0)
     ax = fig.add_subplot()
@@ -78,8 +79,9 @@ def network_figure(bundle: PlanBundle, path: Path) -> Path:
     for V in (0, 1):
         ax.plot([], [], color=FINGER_COLOURS[V], lw=2.6, label=f"theta_V = {FINGERS[V]}")
     s = info["search"]
+    what = "no plan, the path to the closest subgoal in bold; " if info.get("failed") else ""
     ax.set_title(
-        f"subgoal network: {s['subgoals']} subgoals, {s['contact_states']} contact states "
+        f"subgoal network: {what}{s['subgoals']} subgoals, {s['contact_states']} contact states "
         f"(seed {info['seed']})",
         fontsize=10,
     )
@@ -91,8 +93,8 @@ def network_figure(bundle: PlanBundle, path: Path) -> Path:
     return path
 
 
-def contact_states_figure(bundle: PlanBundle, path: Path) -> Path:
-    info = bundle.info
+def contact_states_figure(info: dict, path: Path) -> Path:
+    """The path's contact states; for a failed search, the path to its closest subgoal."""
     rig, obj = rig_layout(info["rig_config"]), object_layout(info["object_config"])
     geo = Geometry(rig, obj)
     subs = info["subgoals"]
@@ -106,13 +108,13 @@ def contact_states_figure(bundle: PlanBundle, path: Path) -> Path:
         modes = ["theta_V" if f == nxt else "tau_T" for f in FINGERS]
         contacts = geo.contacts_at(features_from_rows(s["touching_features"]), q)
         draw_scene(ax, scene_of(rig, obj, q[:2], q[2:]), contacts, modes=modes)
-        ax.set_title(f"#{k + 1}  t = {s['time_s']:.2f} s  ({s['event']})\nV: {nxt}", fontsize=8)
+        when = f"t = {s['time_s']:.2f} s" if "time_s" in s else f"goal distance {s['goal_distance']:.2f}"
+        ax.set_title(f"#{k + 1}  {when}  ({s['event']})\nV: {nxt}", fontsize=8)
         ax.tick_params(labelsize=6)
         ax.set_xlabel("")
         ax.set_ylabel("")
-    fig.suptitle(
-        f"contact states from G_init (#1) to G_goal (#{len(subs)}): {info['task']['name']}", fontsize=10
-    )
+    end = "the closest subgoal (no plan)" if info.get("failed") else "G_goal"
+    fig.suptitle(f"contact states from G_init (#1) to {end} (#{len(subs)}): {info['task']['name']}", fontsize=10)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     return path
@@ -200,12 +202,19 @@ def torque_range_figure(bundle: PlanBundle, path: Path) -> Path:
     return path
 
 
+def write_failure_figures(info: dict, out_dir: str | Path) -> list[Path]:
+    """A failed search's network and the contact states on the path to its closest subgoal."""
+    out = Path(out_dir)
+    out.mkdir(parents=True, exist_ok=True)
+    return [network_figure(info, out / "network.png"), contact_states_figure(info, out / "contact_states.png")]
+
+
 def write_figures(bundle: PlanBundle, out_dir: str | Path) -> list[Path]:
     """Write the three figures into ``out_dir``; returns their paths."""
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     return [
-        network_figure(bundle, out / "network.png"),
-        contact_states_figure(bundle, out / "contact_states.png"),
+        network_figure(bundle.info, out / "network.png"),
+        contact_states_figure(bundle.info, out / "contact_states.png"),
         torque_range_figure(bundle, out / "torque_range.png"),
     ]

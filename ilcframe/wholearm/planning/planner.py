@@ -22,18 +22,20 @@ from typing import Any
 import numpy as np
 
 from ilcframe.config.validate_only import expensive_stage
-from ilcframe.errors import ConfigError
+from ilcframe.errors import ConfigError, InfeasiblePlanError
 from ilcframe.wholearm.mechanics.layout import FINGERS, ObjectConfig, RigConfig
 from ilcframe.wholearm.planning.config import PLANNER_ONLY_TIE_BREAKS, PlannerConfig, TaskConfig
 from ilcframe.wholearm.planning.dynamic import SimMotion
+from ilcframe.wholearm.planning.goal import GoalTest
 from ilcframe.wholearm.planning.manipulation_modes import assign_modes
 from ilcframe.wholearm.planning.mechanics import Mechanics
 from ilcframe.wholearm.planning.motion import Follower
+from ilcframe.wholearm.planning.network import Network, Subgoal
 from ilcframe.wholearm.planning.plan_file import Plan, PlanBundle, config_dict, config_hash, feature_row
 from ilcframe.wholearm.planning.references import ReferenceBuilder, Samples, schedule, schedule_problem
 from ilcframe.wholearm.planning.sequence import Sequence, build_sequence
 from ilcframe.wholearm.planning.shortcut import shortcut
-from ilcframe.wholearm.planning.subgoals import GoalTest, Network, Subgoal, SubgoalSearch, motion_settings
+from ilcframe.wholearm.planning.subgoals import SubgoalSearch, motion_settings
 from ilcframe.wholearm.planning.task import TaskSetup, setup_task
 
 log = logging.getLogger(__name__)
@@ -84,7 +86,13 @@ def plan_task(
     t0 = time.perf_counter()
     setup = setup_task(task, rig_section, object_section)
     mech = mechanics_for(setup, cfg)
-    net = search(setup, cfg, mech)
+    try:
+        net = search(setup, cfg, mech)
+    except InfeasiblePlanError as e:
+        report = getattr(e, "report", None)
+        if report is not None:
+            e.info = failure_info(setup, cfg, report)
+        raise
     path = shortcut(net.path(), Follower(mech, motion_settings(cfg.search)))
     seq = build_sequence(path, setup.V0, cfg.reference.object_rotation_weight)
     pieces = schedule(seq, task.duration_s, task.dt_s, cfg.reference)
@@ -123,6 +131,59 @@ def make_plan(smp: Samples, mode: np.ndarray, tau1: np.ndarray, tau2: np.ndarray
     )
 
 
+def _network_rows(subgoals: list[Subgoal]) -> list[dict[str, Any]]:
+    return [
+        {"parent": s.parent, "q": s.q.tolist(), "event": s.event, "velocity_finger": s.velocity_finger}
+        for s in subgoals
+    ]
+
+
+def _config_info(setup: TaskSetup, cfg: PlannerConfig) -> dict[str, Any]:
+    """What a plan and a failed search record of their task, planner, rig and object."""
+    return {
+        "task": dataclasses.asdict(setup.task),
+        "planner": dataclasses.asdict(cfg),
+        "rig_name": setup.rig.name,
+        "object_name": setup.obj.name,
+        "rig_config": config_dict(setup.rig_cfg, RigConfig),
+        "object_config": config_dict(setup.obj_cfg, ObjectConfig),
+        "rig_hash": config_hash(setup.rig_cfg, RigConfig),
+        "object_hash": config_hash(setup.obj_cfg, ObjectConfig),
+        "seed": cfg.search.seed,
+        "goal_pose": setup.goal_pose.tolist(),
+        "chosen_x_m": dict(setup.chosen_x_m),
+        "initial_velocity_finger": FINGERS[setup.V0],
+    }
+
+
+def failure_info(setup: TaskSetup, cfg: PlannerConfig, report: dict[str, Any]) -> dict[str, Any]:
+    """``plan_failed.json``: the configs, the diagnosis, the network and the path to the closest subgoal (as
+    ``subgoals``, the rows the plan figures draw)."""
+    path = report["path_to_closest"]
+    return {
+        **_config_info(setup, cfg),
+        "failed": True,
+        "message": report["message"],
+        "why": report["why"],
+        "closest": report["closest"],
+        "nearest": report["nearest"],
+        "search": report["search"],
+        "subgoals": [
+            {
+                "network_index": s.index,
+                "event": s.event,
+                "velocity_finger": FINGERS[s.velocity_finger],
+                "q": s.q.tolist(),
+                "goal_distance": s.goal_distance,
+                "contacts": [f.label() for f in s.touching],
+                "touching_features": [feature_row(f) for f in s.touching],
+            }
+            for s in path
+        ],
+        "network": _network_rows(report["network"]),
+    }
+
+
 def plan_info(
     setup: TaskSetup, cfg: PlannerConfig, net: Network, seq: Sequence, smp: Samples, elapsed: float
 ) -> dict[str, Any]:
@@ -149,32 +210,11 @@ def plan_info(
             )
         subgoals.append(entry)
     return {
-        "task": dataclasses.asdict(setup.task),
-        "planner": dataclasses.asdict(cfg),
-        "rig_name": setup.rig.name,
-        "object_name": setup.obj.name,
-        "rig_config": config_dict(setup.rig_cfg, RigConfig),
-        "object_config": config_dict(setup.obj_cfg, ObjectConfig),
-        "rig_hash": config_hash(setup.rig_cfg, RigConfig),
-        "object_hash": config_hash(setup.obj_cfg, ObjectConfig),
-        "seed": cfg.search.seed,
-        "goal_pose": setup.goal_pose.tolist(),
-        "initial_velocity_finger": FINGERS[setup.V0],
+        **_config_info(setup, cfg),
         "subgoals": subgoals,
         "swap_subgoals": seq.swap_subgoals(),
         "n_swaps": seq.n_swaps,
-        "search": {
-            "subgoals": len(net.subgoals),
-            "trees": net.trees,
-            "contact_states": net.n_states(),
-            "expansions": net.expansions,
-            "elapsed_s": net.elapsed_s,
-            "events": dict(net.events),
-            "start_failures": dict(net.start_failures),
-        },
-        "network": [
-            {"parent": s.parent, "q": s.q.tolist(), "event": s.event, "velocity_finger": s.velocity_finger}
-            for s in net.subgoals
-        ],
+        "search": net.stats(),
+        "network": _network_rows(net.subgoals),
         "planning_time_s": elapsed,
     }

@@ -15,7 +15,7 @@ import numpy as np
 
 from ilcframe.wholearm.planning.dynamic import SimMotion
 from ilcframe.wholearm.planning.motion import Motion
-from ilcframe.wholearm.planning.subgoals import Subgoal
+from ilcframe.wholearm.planning.network import Subgoal
 
 
 @dataclass(frozen=True)

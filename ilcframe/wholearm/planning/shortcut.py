@@ -16,7 +16,7 @@ import dataclasses
 import numpy as np
 
 from ilcframe.wholearm.planning.motion import Follower, Motion
-from ilcframe.wholearm.planning.subgoals import Subgoal
+from ilcframe.wholearm.planning.network import Subgoal
 
 
 def _family(s: Subgoal) -> tuple | None:

@@ -39,118 +39,39 @@ made, so "the control modes between consecutive subgoals" are the motions' V. Al
 ``np.random.default_rng(seed)``: the same seed and budget give the same network (unless ``max_time_s`` cuts
 it). Without a plan the search raises :class:`~ilcframe.errors.InfeasiblePlanError` naming what it explored
 (subgoals, contact states, how the motions ended, why motions could not start) and what blocked the subgoals
-nearest the goal.
+nearest the goal (:mod:`ilcframe.wholearm.planning.diagnosis`; its ``report`` attribute holds the same as data).
+The motions drawn at a subgoal are :mod:`ilcframe.wholearm.planning.primitives`'; the search logs a progress line
+every ``PROGRESS_EVERY_S``.
 """
 
 from __future__ import annotations
 
 import copy
-import itertools
 import logging
 import time
 from collections import Counter
 from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
 from ilcframe.errors import InfeasiblePlanError
 from ilcframe.wholearm.mechanics.contacts import contact_state, detect_contacts
 from ilcframe.wholearm.mechanics.scene import scene_of
-from ilcframe.wholearm.mechanics.statics import finger_gravity_term
 from ilcframe.wholearm.planning.config import SearchConfig
+from ilcframe.wholearm.planning.diagnosis import failure_message, failure_report
 from ilcframe.wholearm.planning.dynamic import SIM_KINDS, SimAction, SimMotion, SimSettings, TransitionSimulator
 from ilcframe.wholearm.planning.features import Feature, split
-from ilcframe.wholearm.planning.mechanics import Features, Mechanics
-from ilcframe.wholearm.planning.motion import BLOCKING_EVENTS, Follower, Kept, Motion, MotionSettings
+from ilcframe.wholearm.planning.goal import GoalTest
+from ilcframe.wholearm.planning.mechanics import Mechanics
+from ilcframe.wholearm.planning.motion import Follower, Kept, Motion, MotionSettings
+from ilcframe.wholearm.planning.network import Network, Outcomes, Subgoal, path_to
+from ilcframe.wholearm.planning.primitives import MotionPrimitives
 
 log = logging.getLogger(__name__)
 #: a goal-biased expansion starts from one of this many subgoals nearest the goal
 GOAL_BIAS_POOL = 5
-#: a feature counts as closed at a subgoal within this gap (m): Newton's tolerance with room for rounding
-CLOSED_TOL_M = 1e-8
-
-
-@dataclass
-class Subgoal:
-    """One node. q (5,) configuration; ``touching`` every feature in contact there; ``state`` the mechanics
-    module's contact-state key; ``velocity_finger`` the V of the motion that reached it (the root: the task's
-    initial one); ``motion`` that motion (None at the root); ``goal_distance`` normalised (<= 1 inside the
-    goal); ``swaps`` the control-mode swaps on the path from the root; ``depth`` the motions on it."""
-
-    index: int
-    q: np.ndarray
-    parent: int | None
-    event: str
-    velocity_finger: int
-    touching: Features
-    state: tuple
-    motion: Motion | SimMotion | None
-    goal_distance: float
-    swaps: int = 0
-    depth: int = 0
-
-
-@dataclass
-class Outcomes:
-    """What the expansions of one subgoal did: start failures by reason, and per motion made (event, detail,
-    turn of the object toward the goal orientation in rad, < 0 away from it)."""
-
-    starts: Counter = field(default_factory=Counter)
-    motions: list[tuple[str, str, float]] = field(default_factory=list)
-
-
-#: start failures in words (the diagnosis of a failed search)
-START_REASONS = {
-    "equilibrium": "no torque of the torque finger holds the object there (eqs. 2-3: empty range)",
-    "singular": "eq. 1 does not determine the motion with the kept contacts",
-    "release_closes": "a contact to be released would close instead of opening",
-    "fewer_than_3_contacts": "too few closed contacts to keep (eq. 1 needs 4)",
-    "torque_finger_free": "the torque finger does not touch the object",
-    "sim_torque_finger_free": "the torque finger does not touch the object (no push possible)",
-    "joint_limit": "a joint is at its stop",
-    "links_collide": "the links touch each other",
-    "duplicate": "the motion only reached an existing subgoal",
-    "sim_no_change": "a simulated push or release did not move the object",
-    "sim_unprojectable": "a simulated push or release ended in no closable contact state",
-    "sim_start": "the simulated rig cannot be set to the subgoal (bodies overlap or a joint is past its stop)",
-    "not_settled": "a simulated push or release left the object moving",
-}
-#: motion events that end a motion without a constraint blocking it
-FREE_EVENTS = ("travel", "goal", "contact_made", "dynamic", "caging")
-
-
-@dataclass
-class Network:
-    """The grown network and what the search did."""
-
-    subgoals: list[Subgoal]
-    goal_index: int | None
-    expansions: int
-    elapsed_s: float
-    events: Counter = field(default_factory=Counter)
-    start_failures: Counter = field(default_factory=Counter)
-    #: trees grown (``restart_subgoals``); ``subgoals`` holds the last one
-    trees: int = 1
-
-    def path(self) -> list[Subgoal]:
-        """Subgoals from G_init to the goal (raises if there is none)."""
-        if self.goal_index is None:
-            raise InfeasiblePlanError("the network has no goal subgoal")
-        return path_to(self.subgoals, self.goal_index)
-
-    def n_states(self) -> int:
-        return len({s.state for s in self.subgoals})
-
-
-def path_to(subgoals: list[Subgoal], index: int) -> list[Subgoal]:
-    """The tree's path from G_init to subgoal ``index``."""
-    out: list[Subgoal] = []
-    i: int | None = index
-    while i is not None:
-        out.append(subgoals[i])
-        i = subgoals[i].parent
-    return out[::-1]
+#: a search reports its progress (subgoals, contact states, nearest goal distance) this often (s)
+PROGRESS_EVERY_S = 5.0
 
 
 def motion_settings(cfg: SearchConfig) -> MotionSettings:
@@ -162,33 +83,7 @@ def motion_settings(cfg: SearchConfig) -> MotionSettings:
     )
 
 
-class GoalTest:
-    """Normalised distance of a configuration's object pose from G_goal: max of |dx|, |dy| over the position
-    tolerance and |dphi| (wrapped) over the orientation tolerance; <= 1 means inside G_goal."""
-
-    def __init__(self, pose: np.ndarray, tol_position: float, tol_orientation: float):
-        self.pose = np.asarray(pose, dtype=float)
-        self.tol_p = tol_position
-        self.tol_o = tol_orientation
-
-    def __call__(self, q: np.ndarray) -> float:
-        d = q[2:5] - self.pose
-        dphi = (d[2] + np.pi) % (2 * np.pi) - np.pi
-        return float(max(abs(d[0]) / self.tol_p, abs(d[1]) / self.tol_p, abs(dphi) / self.tol_o))
-
-    def error(self, q: np.ndarray) -> tuple[float, float]:
-        """(position error (m), orientation error (rad)) of q's object pose."""
-        d = q[2:5] - self.pose
-        return float(np.hypot(d[0], d[1])), float(abs((d[2] + np.pi) % (2 * np.pi) - np.pi))
-
-
-def _no_shared_points(S: Features, mech: Mechanics, q: np.ndarray, tol: float) -> bool:
-    """A kept set must not hold two pairings of one touching point (a vertex-vertex touch is one contact)."""
-    pts = [mech.geo.contact(f, q).point for f in S]
-    return all(np.hypot(*(a - b)) > tol for a, b in itertools.combinations(pts, 2))
-
-
-class SubgoalSearch:
+class SubgoalSearch(MotionPrimitives):
     """Grows the network for one model, start and goal."""
 
     def __init__(
@@ -202,19 +97,15 @@ class SubgoalSearch:
         clock: Callable[[], float] = time.perf_counter,
         accept: Callable[[list[Subgoal]], str | None] | None = None,
     ):
-        self.m = mech
-        self.accept = accept
-        self.cfg = cfg.for_task(min_swaps)
-        self.goal = goal
-        self.min_swaps = min_swaps
-        self.clock = clock
-        self.hold_s = hold_s
-        self.tol = mech.rig.mechanics.contact_tol_m
-        self.sim = TransitionSimulator(
+        sim = TransitionSimulator(
             mech,
             SimSettings(dt=dt, max_settle_s=cfg.sim_max_settle_s, penetration_tol_m=cfg.penetration_tol_m),
         )
-        self.follower = Follower(mech, motion_settings(cfg))
+        super().__init__(mech, cfg.for_task(min_swaps), goal, sim, Follower(mech, motion_settings(cfg)))
+        self.accept = accept
+        self.min_swaps = min_swaps
+        self.clock = clock
+        self.hold_s = hold_s
 
     # ------------------------------------------------------------------------------------------ nodes
     def make_subgoal(
@@ -255,142 +146,6 @@ class SubgoalSearch:
     def _duplicate(self, sub: Subgoal, nodes: list[Subgoal]) -> bool:
         return any(n.state == sub.state and np.max(np.abs(n.q - sub.q)) < self.cfg.duplicate_tol for n in nodes)
 
-    def closed(self, node: Subgoal) -> Features:
-        """The touching features that are exactly closed at the subgoal (|gap| <= ``CLOSED_TOL_M``): the only
-        ones a motion may keep or must open; a feature merely near (a travel that stopped short of a contact)
-        is left to the motion's penetration test, which turns it into a contact event."""
-        return tuple(f for f in node.touching if abs(self.m.geo.gap(f, node.q)) <= CLOSED_TOL_M)
-
-    def kept_sets(self, node: Subgoal) -> list[Features]:
-        """Candidate kept sets at a subgoal: subsets of its touching features with no shared points, of size
-        >= 4 (kinematic motions) or, with ``torque_held_motions``, 3 with both fingers touching."""
-        C = self.closed(node)
-        out = []
-        for k in range(3 if self.cfg.torque_held_motions else 4, len(C) + 1):
-            for S in itertools.combinations(C, k):
-                if k == 3 and {f.finger for f in S} & {0, 1} != {0, 1}:
-                    continue
-                if _no_shared_points(S, self.m, node.q, self.tol):
-                    out.append(tuple(S))
-        return out
-
-    # ------------------------------------------------------------------------------------------ one expansion
-    def draw_motion(self, node: Subgoal, rng: np.random.Generator, failures: Counter) -> tuple[Kept, int, float] | None:
-        """A startable (kept, sign, travel) at ``node``, or None after ``tries_per_expansion`` attempts."""
-        sets = self.kept_sets(node)
-        if not sets:
-            failures["fewer_than_3_contacts"] += 1
-            return None
-        for _ in range(self.cfg.tries_per_expansion):
-            S = sets[int(rng.integers(len(sets)))]
-            asg = self.m.assignment(S, node.q, node.velocity_finger)
-            V = asg.velocity_finger
-            if asg.tie and self.cfg.tie_break == "search":
-                V = int(rng.integers(2))
-            sign = 1 if rng.random() < 0.5 else -1
-            travel = np.deg2rad(rng.uniform(self.cfg.travel_min_deg, self.cfg.travel_max_deg))
-            tau = None
-            if len(S) == 3:
-                if not any(f.finger == 1 - V for f in S):
-                    failures["torque_finger_free"] += 1
-                    continue
-                tau = self.m.equilibrium_torque(S, node.q, 1 - V)[0]
-                if not np.isfinite(tau):
-                    failures["singular"] += 1
-                    continue
-            kept = Kept(S, V, tau)
-            released = tuple(f for f in self.closed(node) if f not in S)
-            why = self.follower.start_problem(kept, node.q, sign, released)
-            if not why:
-                return kept, sign, travel
-            failures[why] += 1
-        return None
-
-    def draw_goal_motion(self, node: Subgoal, rng: np.random.Generator) -> tuple[Kept, int, float] | None:
-        """A goal-directed draw: among every startable (kept set, direction) at ``node``, one whose
-        first-order step lowers the goal distance, drawn with probability proportional to the decrease; with
-        the full travel."""
-        cands, gains = [], []
-        d0 = node.goal_distance
-        for S in self.kept_sets(node):
-            asg = self.m.assignment(S, node.q, node.velocity_finger)
-            fingers = (0, 1) if asg.tie and self.cfg.tie_break == "search" else (asg.velocity_finger,)
-            for V in fingers:
-                tau = None
-                if len(S) == 3:
-                    if not any(f.finger == 1 - V for f in S):
-                        continue
-                    tau = self.m.equilibrium_torque(S, node.q, 1 - V)[0]
-                    if not np.isfinite(tau):
-                        continue
-                kept = Kept(S, V, tau)
-                released = tuple(f for f in self.closed(node) if f not in S)
-                for sign in (1, -1):
-                    if self.follower.start_problem(kept, node.q, sign, released):
-                        continue
-                    step = self.follower._qdot(kept, node.q, float(sign)) * self.follower.s.step_rad
-                    gain = d0 - self.goal(node.q + step)
-                    if gain > 0:
-                        cands.append((kept, sign))
-                        gains.append(gain)
-        if not cands:
-            return None
-        p = np.asarray(gains) / np.sum(gains)
-        kept, sign = cands[int(rng.choice(len(cands), p=p))]
-        return kept, sign, np.deg2rad(self.cfg.travel_max_deg)
-
-    def gravity_turn(self, node: Subgoal) -> float:
-        """Gravity's moment (N m, CCW > 0) on the object about its environment vertex if it touches the
-        environment at one of its vertices only; 0 otherwise."""
-        env = [f for f in node.touching if f.finger is None]
-        if not env or any(f.owner != "object" for f in env) or len({f.vertex for f in env}) != 1:
-            return 0.0
-        pivot = self.m.geo.object_polygon(node.q)[env[0].vertex]
-        arm = self.m.geo.world_com(node.q) - pivot
-        return float((arm[0] * self.m.rig.gravity[1] - arm[1] * self.m.rig.gravity[0]) * self.m.obj.mass)
-
-    def caging_possible(self, node: Subgoal) -> bool:
-        """The object touches the environment at one of its vertices only, and gravity turns it about it."""
-        return abs(self.gravity_turn(node)) > 1e-3
-
-    def caging_toward_goal(self, node: Subgoal) -> bool:
-        """Caging is possible at ``node`` and gravity turns the object toward the goal orientation."""
-        want = self.goal.pose[2] - node.q[4]
-        want = (want + np.pi) % (2 * np.pi) - np.pi
-        return bool(self.gravity_turn(node) * want > 1e-3 * abs(want))
-
-    def draw_sim(
-        self, node: Subgoal, rng: np.random.Generator, failures: Counter, kind: str | None = None
-    ) -> SimAction | None:
-        """A dynamic push or a caging release from ``node`` (see :mod:`ilcframe.wholearm.planning.dynamic`);
-        ``kind`` "push" / "release", or None: drawn."""
-        cfg = self.cfg
-        C = self.closed(node)
-        if kind is None:
-            p_release = cfg.caging_probability if self.caging_possible(node) else 0.5
-            kind = "release" if rng.random() < p_release else "push"
-        asg = self.m.assignment(C, node.q, node.velocity_finger)
-        V = int(rng.integers(2)) if asg.tie and self.cfg.tie_break == "search" else asg.velocity_finger
-        T = 1 - V
-        if not any(f.finger == T for f in C):
-            failures["sim_torque_finger_free"] += 1
-            return None
-        sgn = self.sim.push_sign(C, node.q, T)
-        tr = self.m.torque_range(C, node.q, T)
-        if tr.feasible:
-            lo, hi = tr.tau_min, tr.tau_max
-        else:  # no quasi-static range: start from the torque that only carries the finger's own weight
-            lo = hi = float(finger_gravity_term(self.m.rig, T, float(node.q[T])))
-        if kind == "push":
-            tau = (hi if sgn > 0 else lo) + sgn * rng.uniform(cfg.push_min_Nm, cfg.push_max_Nm)
-        else:
-            tau = (lo if sgn > 0 else hi) - sgn * rng.uniform(cfg.push_min_Nm, cfg.release_max_Nm)
-        lim = self.m.rig.tau_limit
-        dtheta = 0.0 if rng.random() < 0.4 else np.deg2rad(rng.uniform(-1, 1) * cfg.sim_move_max_deg)
-        return SimAction(
-            V, float(np.clip(tau, -lim, lim)), kind, self.hold_s, float(dtheta), float(rng.uniform(0.3, 1.0))
-        )
-
     def run(self, q0: np.ndarray, V0: int) -> Network:
         """Grow the network from G_init = q0 (5,) with velocity finger V0; InfeasiblePlanError on failure."""
         cfg = self.cfg
@@ -410,7 +165,11 @@ class SubgoalSearch:
         keys: list[tuple[int, int, int]] = []  # the cells in the order they were first reached
         self._file(root, cells, keys)
         spent, self.trees = 0, 1  # subgoals of the trees given up (``restart_subgoals``), trees grown
+        next_report = t0 + PROGRESS_EVERY_S
         while goal_index is None:
+            if self.clock() >= next_report:
+                next_report += PROGRESS_EVERY_S
+                self._progress(nodes, expansions, t0)
             if (
                 spent + len(nodes) >= cfg.max_subgoals
                 or expansions >= cfg.max_expansions
@@ -466,7 +225,10 @@ class SubgoalSearch:
         self.subgoals_made = spent + len(nodes)  # over all trees
         net = Network(nodes, goal_index, expansions, self.clock() - t0, events, failures, self.trees)
         if goal_index is None:
-            raise InfeasiblePlanError(self.failure_message(net))
+            message = failure_message(self, net)
+            err = InfeasiblePlanError(message)
+            err.report = failure_report(self, net, message)
+            raise err
         log.info(
             "phase 1: goal reached after %d expansions, %d subgoals, %.2f s",
             expansions,
@@ -474,6 +236,24 @@ class SubgoalSearch:
             net.elapsed_s,
         )
         return net
+
+    def _progress(self, nodes: list[Subgoal], expansions: int, t0: float) -> None:
+        best = min(nodes, key=lambda n: n.goal_distance)
+        pos, ang = self.goal.error(best.q)
+        log.info(
+            "search %.0f s of %.0f: %d subgoals, %d contact states, %d expansions; nearest the goal #%d: "
+            "%.1f mm, %.1f deg off (%d of %d swaps)",
+            self.clock() - t0,
+            self.cfg.max_time_s,
+            len(nodes),
+            len({n.state for n in nodes}),
+            expansions,
+            best.index,
+            pos * 1e3,
+            np.rad2deg(ang),
+            best.swaps,
+            self.min_swaps,
+        )
 
     def pool_rank(self, node: Subgoal) -> float:
         """The goal-biased pool's key: goal distance + ``swap_weight`` x the control-mode swaps still missing."""
@@ -561,100 +341,3 @@ class SubgoalSearch:
         return motion.event, detail, float(np.sign(want)) * turned
 
     # ------------------------------------------------------------------------------------------ diagnostics
-    def failure_message(self, net: Network) -> str:
-        cfg = self.cfg
-        budget = []
-        if self.subgoals_made >= cfg.max_subgoals:
-            budget.append(f"max_subgoals={cfg.max_subgoals}")
-        if net.expansions >= cfg.max_expansions:
-            budget.append(f"max_expansions={cfg.max_expansions}")
-        if net.elapsed_s > cfg.max_time_s:
-            budget.append(f"max_time_s={cfg.max_time_s}")
-        near = sorted(net.subgoals, key=lambda n: n.goal_distance)[:5]
-        best = near[0]
-        pos_err, ang_err = self.goal.error(best.q)
-        children: Counter = Counter()
-        for s in net.subgoals:
-            if s.parent in {n.index for n in near} and s.motion is not None:
-                children[s.motion.event] += 1
-        blocking = {k: v for k, v in net.events.items() if k in (*BLOCKING_EVENTS, "equilibrium_lost")}
-        reached_but_few_swaps = [s for s in net.subgoals if s.goal_distance <= 1.0]
-        trees = ""
-        if net.trees > 1:
-            trees = f"; {net.trees} trees of up to {cfg.restart_subgoals} subgoals, the last one below"
-        lines = [
-            f"no plan from G_init to G_goal within the budget ({', '.join(budget) or 'budget'}; seed {cfg.seed}"
-            f"{trees}).",
-            f"explored: {len(net.subgoals)} subgoals in {net.n_states()} contact states from "
-            f"{net.expansions} "
-            f"expansions in {net.elapsed_s:.1f} s; motions ended by {dict(net.events)}; "
-            f"motions that could not start: {dict(net.start_failures)}.",
-            f"closest subgoal #{best.index}: object {pos_err * 1e3:.1f} mm and {np.rad2deg(ang_err):.1f} deg "
-            f"from the goal (normalised distance {best.goal_distance:.2f}), contacts "
-            f"{[f.label() for f in best.touching]}.",
-            f"blocking constraints along the motions: {blocking or 'none'}; motions out of the 5 subgoals "
-            f"nearest the goal ended by {dict(children) or 'nothing (no startable motion)'}.",
-            self.progress_diagnosis(near),
-        ]
-        if reached_but_few_swaps:
-            lines.append(
-                f"{len(reached_but_few_swaps)} subgoal(s) reached the goal pose but with fewer than the "
-                f"required "
-                f"{self.min_swaps} control-mode swap(s) (goal.min_swaps)."
-            )
-        if self.rejected:
-            lines.append(
-                f"{len(self.rejected)} subgoal(s) reached the goal with enough swaps but their plan was refused; "
-                f"the first: {self.rejected[0]}"
-            )
-        lines.append("raise planner.search budgets, try another planner.search.seed, or relax the goal tolerances.")
-        return "\n".join(lines)
-
-    def progress_diagnosis(self, near: list[Subgoal]) -> str:
-        """Why the search made no progress from the subgoals ``near`` the goal: which constraint stopped the
-        motions that turned the object toward the goal orientation, and why the others could not start."""
-        starts: Counter = Counter()
-        motions: list[tuple[str, str, float]] = []
-        for n in near:
-            o = self.outcomes.get(n.index)
-            if o is not None:
-                starts.update({k: v for k, v in o.starts.items() if not k.startswith("no_travel_")})
-                motions.extend(o.motions)
-        best = near[0]
-        need = self.goal.pose[2] - best.q[4]
-        need = (need + np.pi) % (2 * np.pi) - np.pi
-        direction = "counter-clockwise" if need > 0 else "clockwise"
-        where = ", ".join(f"#{n.index}" for n in near)
-        if not motions and not starts:
-            return f"why: the subgoals nearest the goal ({where}) were never expanded; raise the budgets."
-        toward = [m for m in motions if m[2] > np.deg2rad(0.05)]
-        stops = Counter(
-            f"{ev} ({det})" if det else ev for ev, det, turn in motions if turn > -1e-9 and ev not in FREE_EVENTS
-        )
-        start_text = "; ".join(f"{START_REASONS.get(k, k)} x{v}" for k, v in starts.most_common(3))
-        stop_text = ", ".join(f"{k} x{v}" for k, v in stops.most_common(3))
-        furthest = max((m[2] for m in toward), default=0.0)
-        if not toward:
-            head = (
-                f"why: no motion from the subgoals nearest the goal ({where}) turns the object {direction} "
-                f"(toward the goal, {np.rad2deg(abs(need)):.1f} deg still to turn)"
-            )
-        else:
-            head = (
-                f"why: from the subgoals nearest the goal ({where}) {len(toward)} of {len(motions)} motions turned "
-                f"the object {direction} toward the goal, at most {np.rad2deg(furthest):.1f} deg (the closest "
-                f"subgoal is {np.rad2deg(abs(need)):.1f} deg from the goal orientation)"
-            )
-        parts = [head]
-        pos_err, ang_err = self.goal.error(best.q)
-        if pos_err > self.goal.tol_p and ang_err <= self.goal.tol_o:
-            off = [f.label() for f in best.touching if f.finger is None]
-            parts.append(
-                f"the closest subgoal has the goal orientation but lies {pos_err * 1e3:.1f} mm off, touching the "
-                f"environment at {off or 'nothing'}"
-            )
-        if stop_text:
-            parts.append(f"stopped by {stop_text}")
-        if start_text:
-            parts.append(f"motions that could not start there: {start_text}")
-        return "; ".join(parts) + "."

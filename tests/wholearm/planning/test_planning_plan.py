@@ -24,7 +24,7 @@ from hypothesis import strategies as st
 from ilcframe.wholearm.mechanics.modes import ManipulationMode
 from ilcframe.wholearm.planning.plan_file import features_from_rows
 from ilcframe.wholearm.planning.planner import plan_task
-from ilcframe.wholearm.planning.subgoals import CLOSED_TOL_M
+from ilcframe.wholearm.planning.primitives import CLOSED_TOL_M
 
 
 def check_plan(bundle, setup, mech):

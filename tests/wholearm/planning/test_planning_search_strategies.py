@@ -12,8 +12,10 @@ import pytest
 from ilcframe.errors import ConfigError, InfeasiblePlanError
 from ilcframe.wholearm.planning.config import GoalConfig, MultiSwapConfig, SearchConfig
 from ilcframe.wholearm.planning.features import Feature
+from ilcframe.wholearm.planning.goal import GoalTest
+from ilcframe.wholearm.planning.network import Subgoal
 from ilcframe.wholearm.planning.planner import mechanics_for, search
-from ilcframe.wholearm.planning.subgoals import GoalTest, Subgoal, SubgoalSearch
+from ilcframe.wholearm.planning.subgoals import SubgoalSearch
 from ilcframe.wholearm.planning.task import goal_pose, setup_task
 
 pytestmark = pytest.mark.slow  # end-to-end: the fast tier (-m 'not slow') skips it

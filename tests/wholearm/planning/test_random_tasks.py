@@ -3,13 +3,16 @@ the objects and tasks it promises, checked against their definitions with indepe
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 import pytest
 
-from ilcframe.wholearm.bench.planner import why_line
 from ilcframe.wholearm.mechanics.geometry import rot
 from ilcframe.wholearm.mechanics.grasp import resting_pose
 from ilcframe.wholearm.mechanics.layout import ObjectConfig, object_layout
+from ilcframe.wholearm.planning.diagnosis import why_line
+from ilcframe.wholearm.planning.grasp_choice import NoGraspError
 from ilcframe.wholearm.planning.task import goal_pose, setup_task
 from ilcframe.wholearm.random_tasks import STOP_CORNER, random_suite
 
@@ -45,8 +48,16 @@ def test_tasks_are_the_promised_tilts_and_rolls(suite):
     assert [rt.kind for rt in suite] == ["tilt"] * 2 + ["roll"] * 2
     for rt in suite:
         obj = object_layout(ObjectConfig(**rt.object_section))
-        setup = setup_task(rt.task, None, rt.object_section)  # G_init exists on the rig
         g = rt.task.goal
+        task = rt.task
+        if rt.kind == "tilt":  # a goal no placement holds is kept (the planner reports it): G_init alone then
+            assert task.initial.grasp == "auto" and g.grasp == "auto"
+            try:
+                setup_task(task, None, rt.object_section)
+            except NoGraspError as e:
+                assert e.which == "goal"
+                task = dataclasses.replace(task, goal=dataclasses.replace(g, grasp="fixed"))
+        setup = setup_task(task, None, rt.object_section)  # G_init exists on the rig
         if rt.kind == "tilt":
             assert rt.rig == "two_finger" and 8.0 <= abs(g.tilt_deg) <= 15.0
             assert g.rest_edge == rt.task.initial.rest_edge
