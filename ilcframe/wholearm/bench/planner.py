@@ -12,8 +12,10 @@ on a shared machine are noisy.
 ``--suite random`` instead plans the seeded random tasks of :mod:`ilcframe.wholearm.random_tasks` (``--random-tilts``
 tilts on the default rig, ``--random-rolls`` rolls on the stop rig, objects drawn from ``--random-seed``), one
 planner seed each, and prints per task whether it planned and, for a failure, the planner's diagnosis (its "why:"
-line: which constraint blocks progress from the subgoals nearest the goal), then one summary line: plan success,
-time, and the share of the suite that planned or failed with a named reason.
+line: which constraint blocks progress from the subgoals nearest the goal; or that no placement holds the goal,
+``goal_not_held``), then one summary line: plan success (overall and by kind) beside the targets (80 % planned,
+tilts 90 %, a mean under 30 s), time, the goals no placement holds, the draws redrawn because no grasp holds their
+G_init (``redrawn_no_grasp``), and the share of the suite that planned or failed with a named reason.
 """
 
 from __future__ import annotations
@@ -196,7 +198,9 @@ def bench_random(seed: int, n_tilt: int, n_roll: int, planner: str) -> None:
         planned_or_named_rate=round((len(ok) + len(named)) / max(len(rows), 1), 3),
         wall_s_mean_success=round(float(np.mean([r["wall_s"] for r in ok])), 3) if ok else None,
         wall_s_mean=round(float(np.mean([r["wall_s"] for r in rows])), 3) if rows else None,
-        target_planned_or_named_rate=0.8,
+        target_success_rate=0.8,
+        target_tilt_success_rate=0.9,
+        target_wall_s_mean=30.0,
     )
 
 
