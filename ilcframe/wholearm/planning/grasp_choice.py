@@ -12,7 +12,7 @@ the joint angles are a function of the pose). It *holds* when
   point contacts the range is the one torque of the unique equilibrium).
 
 :func:`scan` tries the object's origin x along the floor in steps of ``step_m`` and keeps the placements that
-hold, counting why the others fail; :func:`choose` takes the one nearest a preferred x. A task sets
+hold, counting why the others fail; :meth:`Scan.nearest` takes the one nearest a preferred x. A task sets
 ``initial.grasp: auto`` (G_init: the object resting on ``initial.rest_edge``, held with the initial torque
 finger, nearest the goal's x: the least sliding) or ``goal.grasp: auto`` (G_goal: the tilted pose of the goal,
 held by either finger, nearest ``goal.x_m``). Finding none is an :class:`~ilcframe.errors.InfeasiblePlanError`

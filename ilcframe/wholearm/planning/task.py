@@ -108,7 +108,7 @@ def setup_task(task: TaskConfig, rig_section: Any = None, object_section: Any = 
         theta, pose = held_configuration(rig, obj, task.initial.rest_edge, task.initial.x_m)
         q = join(theta, pose)
         check_fixed_grasp(mech, q)
-    q0 = close_contacts(rig, obj, q, V0)
+    q0 = close_contacts(mech, q, V0)
     return TaskSetup(task, rig_cfg, obj_cfg, rig, obj, q0, V0, goal, picked)
 
 
@@ -155,11 +155,10 @@ def check_fixed_grasp(mech: Mechanics, q: np.ndarray) -> None:
         )
 
 
-def close_contacts(rig: RigLayout, obj: ObjectLayout, q: np.ndarray, V: int) -> np.ndarray:
+def close_contacts(mech: Mechanics, q: np.ndarray, V: int) -> np.ndarray:
     """q (5,) moved (theta_V fixed) so that the contacts touching within the contact tolerance close exactly:
     ``held_configuration`` leaves a small gap, the planner works on closed contacts."""
-    mech = Mechanics(rig, obj)
-    feats = mech.geo.touching(q, rig.mechanics.contact_tol_m)
+    feats = mech.geo.touching(q, mech.rig.mechanics.contact_tol_m)
     p = mech.project(feats, q, V)
     if not p.ok:
         raise ConfigError(
