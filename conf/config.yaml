@@ -7,6 +7,7 @@ defaults:
   - override hydra/sweeper: ilcframe   # -m sweeps resume, report and fail loudly (docs/sweeps.md)
 
 experiment_name: ???          # set by the experiment file
+run_folder: ${experiment_name}   # runs are filed under trials/<run_folder>/ (the whole-arm experiments: wholearm_<task>)
 resume: null                  # python -m ilcframe resume=<run_dir> continues a stopped or killed run
 
 # campaign (defaults in ilcframe/config/campaign.py; an experiment file sets its own n_trials):
@@ -29,9 +30,9 @@ plant:                        # how to reach the plant (an experiment file adds 
 
 hydra:
   run:
-    dir: trials/${experiment_name}/${now:%Y-%m-%d_%H-%M-%S}
+    dir: trials/${run_folder}/${now:%Y-%m-%d_%H-%M-%S}
   sweep:
-    dir: trials/${experiment_name}/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    dir: trials/${run_folder}/multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
     chdir: false

@@ -10,6 +10,7 @@ out_dir: trials/plans/${task.name}   # git-ignored; a plan for the learning camp
 rig_overrides: {}
 object_overrides: {}
 figures: true
+cache_dir: trials/plans/cache   # also file the plan where campaigns look for it (same settings, same key); null: not
 
 hydra:
   run:

@@ -86,7 +86,7 @@ def _start_and_run(run_dir: Path, cfg) -> int:
     try:
         manager = TrialManager.start(run_dir, cfg)
     except IlcError as e:
-        rundir.remove_unstarted(run_dir, parent_named=str(cfg.get("experiment_name")))
+        rundir.remove_unstarted(run_dir, parent_named=str(cfg.get("run_folder", cfg.get("experiment_name"))))
         _fail(str(e))
     try:
         code = _finish(manager.run())

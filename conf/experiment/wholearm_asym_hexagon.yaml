@@ -23,6 +23,7 @@ defaults:
   - _self_
 
 experiment_name: wholearm_asym_hexagon
+run_folder: wholearm_${task.name}   # trials/wholearm_<task>/: a campaign on a lab's own task is filed by it
 
 campaign:
   n_trials: 17                  # paper: 17 trials

@@ -24,6 +24,7 @@ defaults:
   - _self_
 
 experiment_name: wholearm_asym_hexagon_roll
+run_folder: wholearm_${task.name}   # trials/wholearm_<task>/: a campaign on a lab's own task is filed by it
 
 campaign:
   n_trials: 17                  # both errors level off by trial ~16 (25 trials: no further gain, measured)

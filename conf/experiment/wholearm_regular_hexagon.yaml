@@ -27,6 +27,7 @@ defaults:
   - _self_
 
 experiment_name: wholearm_regular_hexagon
+run_folder: wholearm_${task.name}   # trials/wholearm_<task>/: a campaign on a lab's own task is filed by it
 
 campaign:
   n_trials: 17                  # the paper: trajectories followed at about trial 15

@@ -34,7 +34,7 @@ from ilcframe.errors import RunDirError
 from ilcframe.rundir.atomic import write_bytes_atomic, write_json_atomic
 from ilcframe.rundir.layout import RUN_CONFIG, RUN_JSON
 
-NOT_PART_OF_EXPERIMENT = ("resume", *RESUMABLE_KEYS)
+NOT_PART_OF_EXPERIMENT = ("resume", "run_folder", *RESUMABLE_KEYS)
 
 
 def resolved_container(cfg: DictConfig) -> dict[str, Any]:

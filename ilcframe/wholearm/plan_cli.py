@@ -5,7 +5,9 @@ Composes ``conf/plan.yaml`` with Hydra (groups ``task`` = ``conf/task/*.yaml``, 
 ``conf/planner/*.yaml``), plans with :func:`ilcframe.wholearm.planning.planner.plan_task` and writes to ``out_dir``
 (default ``trials/plans/<task>``): ``plan.json`` + ``plan.npz`` (:mod:`ilcframe.wholearm.planning.plan_file`) and,
 unless ``figures=false``, ``network.png``, ``contact_states.png`` and ``torque_range.png``
-(:mod:`ilcframe.wholearm.planning.figures`). Examples::
+(:mod:`ilcframe.wholearm.planning.figures`); and the same plan into the campaigns' cache (``cache_dir``, default
+``trials/plans/cache``; :mod:`ilcframe.wholearm.planning.plan_cache`), so a campaign on the task with the same
+task, planner, rig and object settings runs this plan. Examples::
 
     python -m ilcframe.plan task=asym_hexagon
     python -m ilcframe.plan task=regular_hexagon planner.search.seed=7 out_dir=/tmp/reg7
@@ -46,7 +48,9 @@ PLAN_FAILED_JSON = "plan_failed.json"
 
 def run(cfg: DictConfig) -> Path:
     """Plan the composed config and write the files; returns the plan's JSON path."""
+    from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
     from ilcframe.wholearm.planning.figures import write_figures
+    from ilcframe.wholearm.planning.plan_cache import cache_stem
     from ilcframe.wholearm.planning.plan_file import save_plan
     from ilcframe.wholearm.planning.planner import plan_task
 
@@ -64,6 +68,16 @@ def run(cfg: DictConfig) -> Path:
     failed.unlink(missing_ok=True)
     jpath, npath = save_plan(bundle, out / "plan")
     log.info("plan written to %s and %s", jpath, npath)
+    if cfg.get("cache_dir"):  # the campaigns' cache: a campaign with these settings loads this plan
+        stem = cache_stem(
+            cfg.cache_dir,
+            task,
+            planner,
+            typed_section(rig, RigConfig, "rig"),
+            typed_section(obj, ObjectConfig, "object"),
+        )
+        save_plan(bundle, stem)
+        log.info("plan filed for campaigns with these settings in %s", stem.parent)
     if cfg.get("figures", True):
         for p in write_figures(bundle, out):
             log.info("figure %s", p)

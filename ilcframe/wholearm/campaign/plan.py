@@ -26,8 +26,6 @@ finger that hold the same two constants.
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import logging
 from dataclasses import dataclass
 from pathlib import Path
@@ -41,6 +39,7 @@ from ilcframe.experiment import typed_section
 from ilcframe.wholearm.campaign.reference import Reference, true_runs
 from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
 from ilcframe.wholearm.mechanics.modes import ManipulationMode
+from ilcframe.wholearm.planning.plan_cache import DEFAULT_CACHE_DIR
 
 log = logging.getLogger(__name__)
 
@@ -48,10 +47,11 @@ log = logging.getLogger(__name__)
 @dataclass(frozen=True)
 class PlanSourceConfig:
     """``file``: a plan file stem (or its .json); null plans the task when the experiment is built.
-    ``cache_dir``: where the plans so made are kept (relative to the working directory; null: no cache)."""
+    ``cache_dir``: where the plans so made are kept (relative to the working directory; null: no cache), the cache
+    ``python -m ilcframe.plan`` also files its plans in."""
 
     file: str | None = None
-    cache_dir: str | None = "trials/plans/cache"
+    cache_dir: str | None = DEFAULT_CACHE_DIR
 
 
 def constant_windows(V: np.ndarray, mode: np.ndarray, tau1: np.ndarray, tau2: np.ndarray) -> np.ndarray:
@@ -107,29 +107,6 @@ def _section(cfg: DictConfig, key: str) -> Any:
     return OmegaConf.to_container(node, resolve=True) if isinstance(node, DictConfig) else node
 
 
-def _planner_source_digest() -> str:
-    """sha256 of the planner's sources and of the whole-arm mechanics it plans with (contacts, eq. 1, torque range)."""
-    import ilcframe.wholearm.mechanics as mechanics
-    import ilcframe.wholearm.planning as planning
-
-    h = hashlib.sha256()
-    for pkg in (planning, mechanics):
-        for f in sorted(Path(pkg.__path__[0]).glob("*.py")):
-            h.update(f"{pkg.__name__}.{f.name}".encode())
-            h.update(f.read_bytes())
-    return h.hexdigest()
-
-
-def cache_key(task: Any, planner: Any, rig: RigConfig, obj: ObjectConfig) -> str:
-    """sha256 over the task, planner, rig and object configs and the planner's and whole-arm mechanics' sources."""
-    blob = json.dumps(
-        [dataclasses.asdict(x) for x in (task, planner, rig, obj)] + [_planner_source_digest()],
-        sort_keys=True,
-        default=str,
-    )
-    return hashlib.sha256(blob.encode()).hexdigest()
-
-
 def plan_reference(cfg: DictConfig, src: PlanSourceConfig, rig: RigConfig, obj: ObjectConfig) -> Reference:
     """The reference of the configured plan (module docstring)."""
     from ilcframe.wholearm.planning.plan_file import load_plan, save_plan
@@ -138,6 +115,7 @@ def plan_reference(cfg: DictConfig, src: PlanSourceConfig, rig: RigConfig, obj: 
         bundle = load_plan(src.file, rig, obj)
         return reference_from_bundle(bundle, f"plan file {src.file}")
     from ilcframe.wholearm.planning.config import PlannerConfig, TaskConfig
+    from ilcframe.wholearm.planning.plan_cache import PLANS_DIR, cache_stem, why_not_cached
     from ilcframe.wholearm.planning.planner import plan_task
 
     task = typed_section(_section(cfg, "task"), TaskConfig, "task")
@@ -145,11 +123,13 @@ def plan_reference(cfg: DictConfig, src: PlanSourceConfig, rig: RigConfig, obj: 
     if src.cache_dir is None:
         bundle = plan_task(task, planner, dataclasses.asdict(rig), dataclasses.asdict(obj))
         return reference_from_bundle(bundle, f"task {task.name} (planned, seed {planner.search.seed})")
-    key = cache_key(task, planner, rig, obj)
-    stem = Path(src.cache_dir) / f"{task.name}-{key[:16]}" / "plan"
+    stem = cache_stem(src.cache_dir, task, planner, rig, obj)
     if stem.with_suffix(".json").is_file():
         bundle = load_plan(stem, rig, obj)
     else:
+        why = why_not_cached(Path(PLANS_DIR) / task.name / "plan", task, planner, rig, obj)
+        log.info("planning task %s: no plan with these settings in %s%s", task.name, src.cache_dir,
+                 f"; {why}" if why else "")
         bundle = plan_task(task, planner, dataclasses.asdict(rig), dataclasses.asdict(obj))
         save_plan(bundle, stem)
         log.info("planned task %s; plan cached in %s", task.name, stem.parent)

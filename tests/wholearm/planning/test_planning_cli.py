@@ -28,6 +28,7 @@ def test_command_writes_plan_and_figures(tmp_path):
             "planner=fast",
             "planner.search.seed=7",
             f"out_dir={out}",
+            f"cache_dir={tmp_path / 'cache'}",
         ],
         cwd=ROOT,
         capture_output=True,
@@ -44,6 +45,22 @@ def test_command_writes_plan_and_figures(tmp_path):
     assert b.info["planner"]["name"] == "fast"
     assert b.info["planner"]["search"]["max_expansions"] == fast["search"]["max_expansions"] == 600
     assert "control-mode swaps" in proc.stderr + proc.stdout
+    # the same plan filed where a campaign with these settings looks for it (one key: plan_cache.cache_stem)
+    from ilcframe.experiment import typed_section
+    from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
+    from ilcframe.wholearm.planning.config import PlannerConfig, TaskConfig
+    from ilcframe.wholearm.planning.plan_cache import cache_stem
+
+    cfg = _compose(["task=regular_hexagon", "planner=fast", "planner.search.seed=7"])
+    stem = cache_stem(
+        tmp_path / "cache",
+        typed_section(cfg.task, TaskConfig, "task"),
+        typed_section(cfg.planner, PlannerConfig, "planner"),
+        typed_section(load_group("rig", "two_finger"), RigConfig, "rig"),
+        typed_section(load_group("object", "regular_hexagon"), ObjectConfig, "object"),
+    )
+    cached = load_plan(stem)
+    assert (cached.plan.theta_v == b.plan.theta_v).all()
 
 
 def _compose(overrides):
@@ -58,6 +75,7 @@ def test_infeasible_task_raises_with_explanation(tmp_path):
             "task.goal.tilt_deg=-45",
             "planner.search.max_expansions=15",
             f"out_dir={tmp_path}",
+            f"cache_dir={tmp_path / 'cache'}",
             "figures=false",
         ]
     )
@@ -73,9 +91,51 @@ def test_overrides_reach_the_rig_and_the_plan_records_them(tmp_path):
             "planner=fast",
             "+object_overrides.mass_kg=0.30",
             f"out_dir={tmp_path}",
+            f"cache_dir={tmp_path / 'cache'}",
             "figures=false",
         ]
     )
     jpath = run(cfg)
     b = load_plan(jpath, obj={**load_group("object", "asym_hexagon"), "mass_kg": 0.30})
     assert b.info["object_config"]["mass_kg"] == 0.30
+
+
+def test_a_campaign_runs_the_plan_the_command_filed_and_says_why_it_plans_again(tmp_path, monkeypatch, caplog):
+    """The campaign's plan source and ``python -m ilcframe.plan`` share one cache and one key: a campaign with the
+    settings the command planned with loads that plan (it does not plan); with another seed it plans, and logs
+    the key that differs from the plan the command wrote."""
+    import logging
+
+    from ilcframe.experiment import typed_section
+    from ilcframe.wholearm.campaign.plan import PlanSourceConfig, plan_reference
+    from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
+
+    monkeypatch.chdir(tmp_path)  # the default out_dir and cache_dir are relative: trials/plans/...
+    camp = compose_config("config", ["experiment=wholearm_regular_hexagon", "planner=fast", "planner.search.seed=7"])
+    ref_cfg = camp.planner.reference  # the campaign's own trial torques, given to the command as overrides
+    run(
+        _compose(
+            [
+                "task=regular_hexagon",
+                "planner=fast",
+                "planner.search.seed=7",
+                "figures=false",
+                f"planner.reference.trial1_fraction={ref_cfg.trial1_fraction}",
+                f"planner.reference.trial2_fraction={ref_cfg.trial2_fraction}",
+            ]
+        )
+    )
+    rig = typed_section(load_group("rig", "two_finger"), RigConfig, "rig")
+    obj = typed_section(load_group("object", "regular_hexagon"), ObjectConfig, "object")
+    planned = []
+    import ilcframe.wholearm.planning.planner as planner_mod
+
+    real = planner_mod.plan_task
+    monkeypatch.setattr(planner_mod, "plan_task", lambda *a, **k: planned.append(1) or real(*a, **k))
+    ref = plan_reference(camp, PlanSourceConfig(), rig, obj)
+    assert planned == [] and "trials/plans/cache/regular_hexagon-" in ref.source
+    camp8 = compose_config("config", ["experiment=wholearm_regular_hexagon", "planner=fast", "planner.search.seed=8"])
+    with caplog.at_level(logging.INFO, logger="ilcframe.wholearm.campaign.plan"):
+        plan_reference(camp8, PlanSourceConfig(), rig, obj)
+    assert planned == [1]
+    assert "made with other settings (planner.search.seed)" in caplog.text

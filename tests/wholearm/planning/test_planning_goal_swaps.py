@@ -13,9 +13,9 @@ import pytest
 from ilcframe.config.store import compose_config
 from ilcframe.errors import ConfigError, PlanMismatchError
 from ilcframe.experiment import typed_section
-from ilcframe.wholearm.campaign.plan import cache_key
 from ilcframe.wholearm.mechanics.layout import ObjectConfig, RigConfig
 from ilcframe.wholearm.planning.config import PlannerConfig, TaskConfig
+from ilcframe.wholearm.planning.plan_cache import cache_key
 from ilcframe.wholearm.planning.plan_file import load_plan, save_plan
 from ilcframe.wholearm.planning.task import load_group
 
