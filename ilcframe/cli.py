@@ -61,9 +61,9 @@ def hydra_task(cfg) -> int:
 
         remove_unstarted(run_dir)
         if hc.mode == RunMode.MULTIRUN:
-            from ilcframe.runner.manager import EXIT_CODES
+            from ilcframe.runner.sweep.job import failed_outcome
 
-            return {"status": "failed", "code": EXIT_CODES["failed"], "message": str(e)}
+            return failed_outcome(str(e))
         _fail(str(e))
     if hc.mode == RunMode.MULTIRUN:
         return _sweep_job(run_dir, cfg)  # a sweep's job: its own error handling and exit status
@@ -103,13 +103,11 @@ def _start_and_run(run_dir: Path, cfg) -> int:
 
 def _sweep_job(run_dir: Path, cfg):
     """One job of a -m sweep: start or continue its run dir; the outcome dict goes back to the sweeper."""
-    from ilcframe.runner.sweep.job import run_job
+    from ilcframe.runner.sweep.job import failed_outcome, run_job
 
     if cfg.get("resume"):
-        from ilcframe.runner.manager import EXIT_CODES
-
-        return {"status": "failed", "code": EXIT_CODES["failed"], "message": "resume=<dir> cannot be combined with -m; "
-                "use python -m ilcframe resume=<sweep_dir> to continue a sweep"}
+        return failed_outcome("resume=<dir> cannot be combined with -m; use python -m ilcframe resume=<sweep_dir> to "
+                              "continue a sweep")
     return run_job(run_dir, cfg)
 
 

@@ -36,7 +36,6 @@ from __future__ import annotations
 import argparse
 import contextlib
 import importlib.util
-import json
 import math
 import os
 import sys
@@ -47,7 +46,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from ilcframe.errors import IlcError
-from ilcframe.rundir import RUN_JSON, SWEEP_MANIFEST
+from ilcframe.rundir import RUN_JSON, SWEEP_MANIFEST, peek_run_json, write_bytes_atomic
 
 if TYPE_CHECKING:
     from ilcframe.recording.run import Run
@@ -68,7 +67,6 @@ EXTRA = "analysis"  # pip install 'ilcframe[analysis]'
 NEEDS = ("nbclient", "nbformat", "ipykernel")
 #: the environment variables the notebooks read (cleared for the kernel, then set from DIR)
 ENV_VARS = ("ILCFRAME_RUN", "ILCFRAME_SWEEP", "ILCFRAME_TENDON_RUNS", "ILCFRAME_TENDON_DEMO")
-_TABLE_COLUMNS = ("status", "wall_s", "fault")  # Run.metrics' columns that are not metrics (recording.run)
 
 
 class NotebookError(IlcError):
@@ -116,10 +114,12 @@ def newest_run(trials: str | Path) -> Path | None:
 def declared_metrics(run: Run) -> dict[str, str]:
     """Metric name -> description (with its unit), in the experiment's order: summary.json's ``metrics``, then any
     other metric column of the ledger (described by its name)."""
+    from ilcframe.recording.run import FIXED_COLUMNS
+
     declared = (run.summary or {}).get("metrics")
     out = {str(k): str(v) for k, v in declared.items()} if isinstance(declared, dict) else {}
     for column in run.metrics.columns:
-        if column not in _TABLE_COLUMNS and column not in out:
+        if column not in FIXED_COLUMNS and column not in out:
             out[str(column)] = str(column)
     return out
 
@@ -299,12 +299,9 @@ def _run_dirs(d: Path, kind: str) -> list[Path]:
 
 def _experiment_of(d: Path, kind: str) -> str | None:
     for run_dir in _run_dirs(d, kind):
-        try:
-            info = json.loads((run_dir / RUN_JSON).read_text())
-        except (OSError, ValueError):
-            continue
-        if isinstance(info, dict) and isinstance(info.get("experiment"), str):
-            return info["experiment"]
+        experiment = peek_run_json(run_dir).get("experiment")
+        if isinstance(experiment, str):
+            return experiment
     return None
 
 
@@ -371,9 +368,8 @@ def _first_line(cell: Any) -> str:
 def _write(nb: Any, out: Path) -> None:
     import nbformat
 
-    tmp = out.with_name(f".{out.name}.partial")
-    nbformat.write(nb, str(tmp))
-    tmp.replace(out)
+    text = nbformat.writes(nb)
+    write_bytes_atomic(out, (text if text.endswith("\n") else text + "\n").encode())
 
 
 def execute(name: str, d: Path, kind: str, out: Path, timeout: float) -> int:

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from ilcframe.learning._validate import LearningInputError, as_signal, check_array_finite
+from ilcframe.learning._validate import LearningInputError, as_signal, check_array_finite, restore
 
 
 def as_lifted_matrix(M: object, name: str) -> np.ndarray:
@@ -39,5 +39,4 @@ def lifted_record(u_k: object, e_k: object, G: np.ndarray) -> tuple[np.ndarray, 
 
 def to_record(v: np.ndarray, m: int, was_1d: bool) -> np.ndarray:
     """Lifted (n m,) -> (n, m), or (n,) when the input came in 1-D."""
-    out = v.reshape(-1, m)
-    return out[:, 0] if was_1d else out
+    return restore(v.reshape(-1, m), was_1d)

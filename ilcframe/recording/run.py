@@ -42,7 +42,8 @@ from ilcframe.signals import TrialRecord
 
 log = logging.getLogger(__name__)
 
-_FIXED_COLUMNS = ("status", "wall_s", "fault")
+#: the columns of :attr:`Run.metrics` that are not metrics
+FIXED_COLUMNS = ("status", "wall_s", "fault")
 
 
 class TrialNotFoundError(IlcError, KeyError):
@@ -231,9 +232,9 @@ def metrics_frame(ledger: dict[int, dict[str, Any]], where: Path | str = "ledger
     names: dict[str, None] = {}
     for entry in ledger.values():
         names.update(dict.fromkeys(entry.get("metrics") or {}))
-    clash = sorted(set(names) & set(_FIXED_COLUMNS))
+    clash = sorted(set(names) & set(FIXED_COLUMNS))
     if clash:
-        raise RunDirError(f"{where}: metric name(s) {clash} clash with the columns {list(_FIXED_COLUMNS)}")
+        raise RunDirError(f"{where}: metric name(s) {clash} clash with the columns {list(FIXED_COLUMNS)}")
     ks = sorted(ledger)
     cols: dict[str, list[Any]] = {"status": [ledger[k].get("status") for k in ks]}
     for name in names:

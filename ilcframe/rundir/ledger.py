@@ -61,10 +61,11 @@ def read_ledger(path: str | os.PathLike, *, tolerant: bool = False) -> Ledger:
         raise RunDirError(f"ledger {path} is unreadable ({e})") from None
     ledger = Ledger([], 0, False)
     pos, lineno = 0, 0
+    content_end = len(data.rstrip())  # a line ending at or past this is the last one with content
     while pos < len(data):
         end = data.find(b"\n", pos)
         lineno += 1
-        last = end < 0 or not data[end + 1:].strip()
+        last = end < 0 or end + 1 >= content_end
         raw = data[pos:] if end < 0 else data[pos:end]
         if end < 0 or (last and not _parses(raw)):
             ledger.torn = True

@@ -117,6 +117,16 @@ def read_run_json(run_dir: Path) -> dict[str, Any]:
     return info
 
 
+def peek_run_json(run_dir: Path) -> dict[str, Any]:
+    """run.json as read by a report: {} where it does not read as a JSON object (a run being written, damaged);
+    :func:`read_run_json` is the strict reader."""
+    try:
+        info = json.loads((Path(run_dir) / RUN_JSON).read_text())
+    except (OSError, ValueError):
+        return {}
+    return info if isinstance(info, dict) else {}
+
+
 def write_run_json(run_dir: Path, info: dict[str, Any]) -> None:
     write_json_atomic(run_dir / RUN_JSON, info)
 

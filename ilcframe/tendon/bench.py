@@ -142,13 +142,9 @@ def run_label(run_dir: Path) -> str:
 
 def _status(run_json: Path) -> str | None:
     """run.json's status, None for a file that does not read as a JSON object (a run being written, damaged)."""
-    import json
+    from ilcframe.rundir import peek_run_json
 
-    try:
-        info = json.loads(run_json.read_text())
-    except (OSError, ValueError):
-        return None
-    return info.get("status") if isinstance(info, dict) else None
+    return peek_run_json(run_json.parent).get("status")
 
 
 def newest_runs(run_root: str | Path) -> dict[str, Path]:

@@ -48,6 +48,11 @@ def open_or_start(run_dir: Path, cfg: DictConfig) -> TrialManager:
     return manager
 
 
+def failed_outcome(message: str) -> dict[str, Any]:
+    """The outcome of a job that could not run (bad input, its dir held by another process)."""
+    return {"status": "failed", "code": EXIT_CODES["failed"], "message": message}
+
+
 def run_job(run_dir: str | Path, cfg: DictConfig) -> dict[str, Any]:
     """Run (or continue) the job in ``run_dir``; never raises for bad input or divergence: the outcome says it."""
     run_dir = Path(run_dir)
@@ -56,7 +61,7 @@ def run_job(run_dir: str | Path, cfg: DictConfig) -> dict[str, Any]:
             held.enter_context(rundir.exclusive(run_dir))
         except IlcError as e:  # another process (an orphaned worker of a killed driver) works in this job's dir
             log.error("%s", e)
-            return {"status": "failed", "code": EXIT_CODES["failed"], "message": str(e)}
+            return failed_outcome(str(e))
         return _run_locked(run_dir, cfg)
 
 
@@ -66,7 +71,7 @@ def _run_locked(run_dir: Path, cfg: DictConfig) -> dict[str, Any]:
     except IlcError as e:
         rundir.remove_unstarted(run_dir)
         log.error("%s", e)
-        return {"status": "failed", "code": EXIT_CODES["failed"], "message": str(e)}
+        return failed_outcome(str(e))
     try:
         result = manager.run()
     except DivergenceError as e:

@@ -29,7 +29,7 @@ from hydra.errors import HydraException
 
 from ilcframe.errors import IlcError, RunDirError
 from ilcframe.recording.run import Run, load_run, read_overrides
-from ilcframe.rundir import HYDRA_DIR, HYDRA_OVERRIDES, LEDGER, RUN_JSON, SWEEP_MANIFEST, read_ledger
+from ilcframe.rundir import HYDRA_DIR, HYDRA_OVERRIDES, LEDGER, RUN_JSON, SWEEP_MANIFEST, peek_run_json, read_ledger
 
 log = logging.getLogger(__name__)
 
@@ -84,7 +84,7 @@ def load_sweep(sweep_dir: str | Path, *, verify_digests: bool = True) -> Sweep:
         except IlcError as exc:
             sweep.problems[job] = str(exc)
             # a run that diverged in its first trial has nothing to show: expected in a study, not a damage
-            status = _try_json(job_dir / RUN_JSON).get("status")
+            status = peek_run_json(job_dir).get("status")
             first_diverged = status == "diverged" and not (job_dir / LEDGER).exists()
             (log.info if first_diverged else log.warning)("sweep %s: job %s left out: %s", path, job, exc)
             continue
@@ -143,7 +143,7 @@ def job_state(run_dir: str | Path) -> dict[str, Any]:
                              "first": math.nan, "last": math.nan}
     if not (run_dir / RUN_JSON).is_file():
         return state
-    info = _try_json(run_dir / RUN_JSON)
+    info = peek_run_json(run_dir)
     status = info.get("status", "broken")
     try:
         entries = read_ledger(run_dir / LEDGER, tolerant=True).entries
@@ -246,14 +246,6 @@ def _short_override(token: str, prefix: str) -> str:
 
 def _num(x: Any) -> str:
     return "nan" if x is None or not math.isfinite(float(x)) else f"{float(x):.4g}"
-
-
-def _try_json(p: Path) -> dict[str, Any]:
-    try:
-        data = json.loads(p.read_text())
-    except (OSError, ValueError):
-        return {}
-    return data if isinstance(data, dict) else {}
 
 
 def _read_overrides(job_dir: Path) -> list[str]:
