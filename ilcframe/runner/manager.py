@@ -247,7 +247,7 @@ class TrialManager:
     def _refresh(self, entries: list[dict[str, Any]], status: str) -> None:
         exp = self.experiment
         outputs.write_summary(self.run_dir, exp.name, status, exp.metrics, entries)
-        if status != "running" or len(entries) % 5 == 1:  # the figure is the slow part; not after every trial
+        if status != "running":  # the figure (0.3-0.8 s) is drawn once, when the run stops; summary.json is current
             outputs.write_convergence_png(self.run_dir, exp.name, exp.metrics, exp.primary_metric, entries)
 
     def _set_status(self, status: str, **extra: Any) -> None:

@@ -25,7 +25,7 @@ N = 4
 ARGS = ["experiment=finger", f"campaign.n_trials={N}", "campaign.progress=false", "plant.physics_dt=0.002",
         "plant.control_dt=0.01"]
 #: (crash spec, how the user continues: "resume" or "rerun" the same command). Trial 2 is mid-campaign; the figure
-#: is drawn after trials 1 and 6, 11, ... (and at the end), so its write is hit at trial 1.
+#: is drawn once, when the run stops, so its write is hit after the last trial (4).
 CASES = [
     ("start.config_saved", "rerun"),
     ("start.memory_saved", "rerun"),
@@ -38,7 +38,7 @@ CASES = [
     ("write:last@2", "resume"),
     ("trial.last_set@2", "resume"),
     ("write:summary.json@2", "resume"),
-    ("write:convergence.png@1", "resume"),
+    ("write:convergence.png@4", "resume"),
     ("trial.outputs_written@2", "resume"),
     ("write:run.json@4", "resume"),  # the final status
 ]
