@@ -147,4 +147,7 @@ def build_experiment(cfg: DictConfig) -> Experiment:
     name = cfg.get("experiment_name")
     if not isinstance(name, str):
         raise ConfigError("experiment_name", f"must name an experiment, got {name!r}", ", ".join(experiment_names()))
+    from ilcframe.config.store import check_run_folder
+
+    check_run_folder(cfg.get("run_folder", name))
     return experiment_builder(name)(without_plant_link(cfg))

@@ -19,6 +19,7 @@ from __future__ import annotations
 
 import difflib
 import os
+import re
 from collections.abc import Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
@@ -62,6 +63,18 @@ def register_schemas() -> None:
     _registered = True
 
 
+#: what ``run_folder`` (the folder of ``trials/`` a run is filed in, ``trials/<run_folder>/<date>/``) may be
+RUN_FOLDER = re.compile(r"[A-Za-z0-9_][A-Za-z0-9_.\-]*")
+
+
+def check_run_folder(folder: object) -> None:
+    """ConfigError unless ``folder`` names one folder (no path separator, not empty, a string)."""
+    if not isinstance(folder, str) or not RUN_FOLDER.fullmatch(folder):
+        raise ConfigError(
+            "run_folder", f"must name a folder under trials/, got {folder!r}", "letters, digits, '_', '-' and '.'"
+        )
+
+
 def check_before_hydra(config_name: str, argv: list[str]) -> str:
     """What a ``@hydra.main`` command does first: register the schemas and compose ``config_name`` with ``argv``,
     so a bad override, a wrong type or an unknown name is one IlcError naming the key (Hydra's own report would be
@@ -71,7 +84,9 @@ def check_before_hydra(config_name: str, argv: list[str]) -> str:
     register_schemas()
     check_searchpath(user_searchpath(argv) or [])
     if not any(a.startswith("-") for a in argv):
-        compose_config(config_name, argv)
+        cfg = compose_config(config_name, argv)
+        if "run_folder" in cfg:  # Hydra makes trials/<run_folder>/ before anything else could refuse it
+            check_run_folder(cfg.run_folder)
     return config_path
 
 
