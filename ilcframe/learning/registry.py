@@ -66,6 +66,14 @@ class PlantModel:
     n_outputs: int | None = None  # p, error channels (None: m)
     memory_key: str = "feedforward"  # the memory entry (N, m) the learner learns
     error_signal: str = "error"  # the record signal (N, p) it learns from
+    #: the discrete LTI realisation (A, B, C, D) behind ``lifted`` (or a callable returning it), for laws that use
+    #: the structure (sparse QPs, Riccati recursions) instead of the dense lifted matrix; None: not declared
+    state_space: tuple[np.ndarray, ...] | Callable[[], tuple[np.ndarray, ...]] | None = None
+    #: the lifted model along a trajectory, ``linearised(x) -> G`` (shape as ``lifted``), for a nonlinear or
+    #: time-varying plant (the plant's Jacobians along x); x is the record's signal ``trajectory_signal`` (N, .),
+    #: which a law keeps in its memory so that a resumed campaign rebuilds the same G; None: not declared
+    linearised: Callable[[np.ndarray], np.ndarray] | None = None
+    trajectory_signal: str = "measured"
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -87,6 +95,13 @@ class PlantModel:
             raise ValueError(f"the plant's lifted model is {G.shape}, but N = {self.n_samples}, m = {self.n_inputs}, "
                              f"p = {self.outputs}, shift = {self.shift} need {want}")
         return G
+
+    def realisation(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+        """(A, B, C, D) as float arrays (computed now if the experiment gave a callable), or None."""
+        if self.state_space is None:
+            return None
+        A, B, C, D = self.state_space() if callable(self.state_space) else self.state_space
+        return tuple(np.atleast_2d(np.asarray(x, dtype=float)) for x in (A, B, C, D))  # type: ignore[return-value]
 
 
 @dataclass(frozen=True)
