@@ -40,3 +40,24 @@ def lifted_record(u_k: object, e_k: object, G: np.ndarray) -> tuple[np.ndarray, 
 def to_record(v: np.ndarray, m: int, was_1d: bool) -> np.ndarray:
     """Lifted (n m,) -> (n, m), or (n,) when the input came in 1-D."""
     return restore(v.reshape(-1, m), was_1d)
+
+
+def on_window(window_law, u_k: object, e_k: object, shift: int) -> np.ndarray:
+    """Apply a law on G's window to whole trial records: u_k (N, m), e_k (N, p) -> u_{k+1} (N, m).
+
+    The lifted model of a relative-degree-``shift`` plant sees u(0 .. N-1-shift) and e(shift .. N-1), so
+    ``window_law(u_k[:n], e_k[shift:])`` (n = N - shift) gives u_{k+1} there; the last ``shift`` inputs, which
+    reach no sample of the trial, keep their value plus the window's last change (the input stays continuous).
+    """
+    u, u_1d = as_signal(u_k, "u_k")
+    e, _ = as_signal(e_k, "e_k")
+    if e.shape[0] != u.shape[0]:
+        raise LearningInputError(f"u_k has {u.shape[0]} samples but e_k has {e.shape[0]}; they must match")
+    n = u.shape[0] - shift
+    if n < 1:
+        raise LearningInputError(f"a trial of {u.shape[0]} samples is too short for shift {shift}")
+    window = np.asarray(window_law(u[:n], e[shift:]), dtype=float).reshape(n, -1)
+    u_next = u.copy()
+    u_next[:n] = window
+    u_next[n:] += window[-1] - u[n - 1]
+    return restore(u_next, u_1d)

@@ -46,7 +46,7 @@ class QFilterConfig:
         check(1 <= self.order <= 8, "q_filter.order", f"must be 1..8, got {self.order}")
 
 
-def _check_name(name: str, law: str) -> None:
+def check_law_name(name: str, law: str) -> None:
     check(name == law, "name", f"a {law} config must be named {law!r}, got {name!r}")
 
 
@@ -61,7 +61,7 @@ class PTypeConfig:
     q_filter: QFilterConfig = field(default_factory=QFilterConfig)
 
     def __post_init__(self) -> None:
-        _check_name(self.name, "p_type")
+        check_law_name(self.name, "p_type")
         _check_gain(self.kLP, "kLP")
 
 
@@ -73,7 +73,7 @@ class PDTypeConfig:
     q_filter: QFilterConfig = field(default_factory=QFilterConfig)
 
     def __post_init__(self) -> None:
-        _check_name(self.name, "pd_type")
+        check_law_name(self.name, "pd_type")
         _check_gain(self.kLP, "kLP")
         _check_gain(self.kLD, "kLD")
 
@@ -86,7 +86,7 @@ class NormOptimalConfig:
     q_filter: QFilterConfig = field(default_factory=QFilterConfig)
 
     def __post_init__(self) -> None:
-        _check_name(self.name, "norm_optimal")
+        check_law_name(self.name, "norm_optimal")
         check(self.qe > 0, "qe", f"must be > 0, got {self.qe}")
         check(self.s > 0, "s", f"must be > 0 (it keeps the update well posed), got {self.s}")
 
@@ -126,23 +126,23 @@ class FeedforwardLearner:
         return {**memory, self.key: nxt}
 
 
-def _learner(law: Law, q_filter: QFilterConfig, plant: PlantModel) -> FeedforwardLearner:
+def learner_of(law: Law, q_filter: QFilterConfig, plant: PlantModel) -> FeedforwardLearner:
     return FeedforwardLearner(law, plant.shape, make_qfilter(q_filter, 1.0 / plant.dt), plant.memory_key,
                               plant.error_signal, plant.outputs)
 
 
 def build_p_type(cfg: PTypeConfig, plant: PlantModel) -> FeedforwardLearner:
-    return _learner(partial(p_type, kLP=cfg.kLP), cfg.q_filter, plant)
+    return learner_of(partial(p_type, kLP=cfg.kLP), cfg.q_filter, plant)
 
 
 def build_pd_type(cfg: PDTypeConfig, plant: PlantModel) -> FeedforwardLearner:
-    return _learner(partial(pd_type, kLP=cfg.kLP, kLD=cfg.kLD), cfg.q_filter, plant)
+    return learner_of(partial(pd_type, kLP=cfg.kLP, kLD=cfg.kLD), cfg.q_filter, plant)
 
 
 def build_norm_optimal(cfg: NormOptimalConfig, plant: PlantModel) -> FeedforwardLearner:
     """The norm-optimal update on ``plant.lifted_model()`` with its shift (u(t) reaching e(t + shift))."""
     ilc = NormOptimalILC(plant.lifted_model(), cfg.qe, cfg.s, shift=plant.shift)  # H factored once, from config
-    return _learner(ilc.update, cfg.q_filter, plant)
+    return learner_of(ilc.update, cfg.q_filter, plant)
 
 
 P_TYPE = LawSpec("p_type", PTypeConfig, build_p_type, description="P-type ILC")

@@ -14,6 +14,7 @@ from _support import assert_runs_identical, compose_config
 from ilcframe.errors import ConfigError
 from ilcframe.learning import registry
 from ilcframe.learning.learners import NormOptimalConfig, PDTypeConfig, PTypeConfig, QFilterConfig
+from ilcframe.learning.lifted_laws import InverseModelConfig, SteepestDescentConfig
 from ilcframe.learning.registry import (
     LawSpec,
     PlantModel,
@@ -28,7 +29,8 @@ from ilcframe.runner.manager import TrialManager
 from ilcframe.runner.resume import resume_config
 from ilcframe.signals import TrialRecord
 
-BUILTIN = {"p_type": PTypeConfig, "pd_type": PDTypeConfig, "norm_optimal": NormOptimalConfig}
+BUILTIN = {"p_type": PTypeConfig, "pd_type": PDTypeConfig, "norm_optimal": NormOptimalConfig,
+           "inverse_model": InverseModelConfig, "steepest_descent": SteepestDescentConfig}
 N = 50
 
 
