@@ -1,7 +1,9 @@
 # @package _global_
 # The five-finger hand of Chen & Naidu (2014) (SPEC §2) repeating its 20 s grasp motion on a plant that differs from
-# the controllers' model, with PD-type ILC feedforward on the joint torques (SPEC eq. 7 form) added to LQ tracking.
-# Keys: ilcframe/hand/config.py (hand, controller) and ilcframe/hand/campaign.py (learner).
+# the controllers' model, with ILC feedforward on the joint torques added to LQ tracking: by default the
+# inertia-weighted PD-type law (SPEC eq. 7 form); learner.name=norm_optimal (inverse_model, steepest_descent, ...)
+# picks another registered law (for the lifted laws name fewer fingers, e.g. hand.active=[index]).
+# Keys: ilcframe/hand/config.py (hand, controller), ilcframe/hand/campaign.py and ilc_model.py (learner).
 defaults:
   - /hand: chen_naidu2014
   - /schema/hand@controller: controller
@@ -22,4 +24,4 @@ hand:
 controller:
   name: lq                      # lq | pid
 learner:
-  name: pd_type
+  name: pd_type_inertia         # gains and the gain matrix: ilcframe/hand/ilc_model.py (PDTypeInertiaConfig)

@@ -25,7 +25,7 @@ import numpy as np
 from omegaconf import DictConfig
 
 from ilcframe.experiment import check, typed_section
-from ilcframe.finger.model import lifted_closed_loop
+from ilcframe.finger.model import closed_loop_model, lifted_closed_loop, linearised_closed_loop
 from ilcframe.finger.rig import FingerRigConfig, SingleFingerRig
 from ilcframe.learning.learners import PDTypeConfig
 from ilcframe.learning.registry import PlantModel, learner_config, learner_section, make_learner
@@ -64,19 +64,25 @@ class PDGains:
 
 @dataclass(frozen=True)
 class FingerModelConfig:
-    """What the controller and a model-based learner believe: no payload, no gravity, no Coulomb friction."""
+    """What the controller and a model-based learner believe: no payload, no Coulomb friction, and gravity only
+    through ``gravity_torque_Nm`` (m g l_c of the link, the torque -m g l_c cos(theta); 0: no gravity), which
+    only the linearised model (:func:`~ilcframe.finger.model.linearised_closed_loop`) uses."""
 
     joint_inertia: float = 5e-3  # kg m^2
     viscous_friction: float = 0.05  # N m s / rad
+    gravity_torque_Nm: float = 0.0  # believed m g l_c, N m
 
     def __post_init__(self) -> None:
         check(self.joint_inertia > 0, "joint_inertia", f"must be > 0, got {self.joint_inertia}")
         check(self.viscous_friction >= 0, "viscous_friction", f"must be >= 0, got {self.viscous_friction}")
+        check(self.gravity_torque_Nm >= 0, "gravity_torque_Nm",
+              f"must be >= 0 (m g l_c; the angle convention gives the sign), got {self.gravity_torque_Nm}")
 
 
 #: the laws the finger's ``learner`` section offers to composition (any registered law can be named; another's
 #: own keys are then added with ``+learner.<key>=``)
-LEARNER_LAWS = ("pd_type", "p_type", "norm_optimal")
+LEARNER_LAWS = ("pd_type", "p_type", "norm_optimal", "inverse_model", "steepest_descent", "constrained",
+                "norm_optimal_ltv", "model_free")
 #: the ``learner`` section's schema: ``name`` and the keys of :data:`LEARNER_LAWS`, each with its law's default
 FingerLearnerSection = learner_section(LEARNER_LAWS, default="pd_type", cls_name="FingerLearnerSection",
                                        module=__name__)
@@ -120,12 +126,17 @@ class FingerExperiment:
         self.plant = FingerPlant(cfg.plant, cfg.controller, self.t.size)
 
     def plant_model(self) -> PlantModel:
-        """What a learner may know of the loop: N samples of one torque input at ``control_dt``, and the lifted
-        model G (N-1, N-1) of the believed PD loop (``model`` section), u_ff(0..N-2) -> theta(1..N-1) (shift 1),
-        computed only if the law asks for it."""
+        """What a learner may know of the loop: N samples of one torque input at ``control_dt``; the lifted model G
+        (N-1, N-1) of the believed PD loop without gravity (``model`` section), u_ff(0..N-2) -> theta(1..N-1)
+        (shift 1), and its realisation; and G linearised along a trial's measured angle with the believed gravity
+        torque (``linearised``). Each is computed only if the law asks for it."""
         m, g, dt, n = self.cfg.model, self.cfg.controller, self.cfg.plant.control_dt, self.t.size
+        J, b, tau_g = m.joint_inertia, m.viscous_friction, m.gravity_torque_Nm
         return PlantModel(n_samples=n, n_inputs=1, dt=dt, shift=1, memory_key="feedforward", error_signal="error",
-                          lifted=lambda: lifted_closed_loop(m.joint_inertia, m.viscous_friction, g.kP, g.kD, dt, n))
+                          lifted=lambda: lifted_closed_loop(J, b, g.kP, g.kD, dt, n),
+                          state_space=lambda: closed_loop_model(J, b, g.kP, g.kD, dt),
+                          linearised=lambda theta: linearised_closed_loop(J, b, g.kP, g.kD, dt, tau_g, theta),
+                          trajectory_signal="measured")
 
     def plant_inputs(self, memory, k: int) -> dict[str, np.ndarray]:
         """The reference and the learned feedforward trial k sends to the rig, each (N,)."""

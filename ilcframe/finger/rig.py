@@ -84,8 +84,10 @@ class SingleFingerRig:
         # Pymunk's moment is about the centre of gravity: parallel-axis shift from the joint.
         body = pymunk.Body(mass=m_tot, moment=j_joint - m_tot * r_c**2)
         body.center_of_gravity = (r_c, 0.0)
-        body.position = (0.0, 0.0)  # the body origin is the joint axis
+        # Angle before position: setting the angle turns the body about its centre of gravity, which would carry
+        # the origin (the joint axis) off (0, 0) by 2 r_c sin(theta0 / 2).
         body.angle = theta0
+        body.position = (0.0, 0.0)  # the body origin is the joint axis
         link = pymunk.Poly(body, [(0, -c.link_width / 2), (c.link_length, -c.link_width / 2),
                                   (c.link_length, c.link_width / 2), (0, c.link_width / 2)])
         link.sensor = True  # nothing to collide with; the link shape is kept for drawing

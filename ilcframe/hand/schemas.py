@@ -9,7 +9,7 @@ from ilcframe.config.schema_store import store_schemas
 
 
 def register(store: Any) -> None:
-    from ilcframe.hand.campaign import HandLearnerConfig
+    from ilcframe.hand.campaign import HandLearnerSection
     from ilcframe.hand.config import ControllerConfig, HandConfig
 
-    store_schemas(store, "hand", {"hand": HandConfig, "controller": ControllerConfig, "learner": HandLearnerConfig})
+    store_schemas(store, "hand", {"hand": HandConfig, "controller": ControllerConfig, "learner": HandLearnerSection})

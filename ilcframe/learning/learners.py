@@ -140,8 +140,14 @@ def build_pd_type(cfg: PDTypeConfig, plant: PlantModel) -> FeedforwardLearner:
 
 
 def build_norm_optimal(cfg: NormOptimalConfig, plant: PlantModel) -> FeedforwardLearner:
-    """The norm-optimal update on ``plant.lifted_model()`` with its shift (u(t) reaching e(t + shift))."""
-    ilc = NormOptimalILC(plant.lifted_model(), cfg.qe, cfg.s, shift=plant.shift)  # H factored once, from config
+    """The norm-optimal update with the plant's shift (u(t) reaching e(t + shift)), on its state-space
+    realisation when it declares one (a banded solve per trial), else on ``plant.lifted_model()``; factored once."""
+    realisation = plant.realisation()
+    if realisation is not None:
+        ilc = NormOptimalILC(None, cfg.qe, cfg.s, shift=plant.shift, state_space=realisation,
+                             n_samples=plant.n_samples)
+    else:
+        ilc = NormOptimalILC(plant.lifted_model(), cfg.qe, cfg.s, shift=plant.shift)
     return learner_of(ilc.update, cfg.q_filter, plant)
 
 

@@ -12,6 +12,13 @@ zero-phase Q-filter, through :class:`~ilcframe.learning.learners.FeedforwardLear
     u_{k+1} = Q[ u_k + beta_k G^T e_k ],   beta_k = step_scale ||G^T e_k||^2 / ||G G^T e_k||^2
     (the exact line search of ||e||^2 on the model, monotone there for 0 < step_scale <= 1), or a fixed step
     beta (``fixed_step``), monotone on the model for beta < 2 / s_max(G)^2.
+``constrained`` (ConstrainedConfig): the norm-optimal update with input and rate bounds, a QP
+    (:mod:`ilcframe.learning.constrained`, Clarabel):
+    u_{k+1} = argmin ||e_k - G (u - u_k)||^2_{qe I} + ||u - u_k||^2_{s I}
+              s.t.  u_min <= u(t) <= u_max,   |u(t+1) - u(t)| <= rate_max dt
+    on the plant's state-space realisation when it declares one (a sparse QP, O(N) per interior-point
+    iteration), else on the dense lifted G. No Q-filter: a filtered input could leave the bounds. The last
+    ``shift`` inputs, which reach no sample, hold the window's last value (within the bounds, at zero rate).
 
 The regularisation is relative to s_max(G)^2 so that one value suits plants of any gain: lam = 1e-3 s_max^2
 caps the inverse's gain at about 1 / (2 sqrt(lam)) = 16 / s_max, enough to keep the lifted inverse of a sampled
@@ -28,6 +35,8 @@ from scipy.sparse.linalg import svds
 
 from ilcframe.experiment import check
 from ilcframe.learning._lifted_io import on_window
+from ilcframe.learning._validate import as_signal, restore
+from ilcframe.learning.constrained import ConstrainedILC
 from ilcframe.learning.inverse_model import InverseModelILC
 from ilcframe.learning.learners import FeedforwardLearner, QFilterConfig, check_law_name, learner_of
 from ilcframe.learning.registry import LawSpec, PlantModel
@@ -61,6 +70,24 @@ class SteepestDescentConfig:
               f"must be > 0 (or null for the line search), got {self.fixed_step}")
 
 
+@dataclass(frozen=True)
+class ConstrainedConfig:
+    name: str = "constrained"
+    qe: float = 1.0  # weight on the predicted error, 1/(error unit)^2
+    s: float = 1e-4  # weight on the change of the feedforward, 1/(feedforward unit)^2
+    u_min: float | None = None  # feedforward lower bound, feedforward unit (null: none)
+    u_max: float | None = None  # feedforward upper bound (null: none)
+    rate_max: float | None = None  # |du/dt| bound, feedforward unit / s (null: none)
+
+    def __post_init__(self) -> None:
+        check_law_name(self.name, "constrained")
+        check(self.qe > 0, "qe", f"must be > 0, got {self.qe}")
+        check(self.s > 0, "s", f"must be > 0 (it keeps the QP strictly convex), got {self.s}")
+        check(self.u_min is None or self.u_max is None or self.u_min < self.u_max, "u_max",
+              f"must be above u_min = {self.u_min}, got {self.u_max}")
+        check(self.rate_max is None or self.rate_max > 0, "rate_max", f"must be > 0 (or null), got {self.rate_max}")
+
+
 def top_singular_value(G: np.ndarray) -> float:
     """s_max(G) by a Lanczos iteration (ARPACK): an SVD of a 2000-square G would take seconds."""
     if min(G.shape) < 3:
@@ -88,7 +115,32 @@ def build_steepest_descent(cfg: SteepestDescentConfig, plant: PlantModel) -> Fee
     return learner_of(partial(on_window, law, shift=plant.shift), cfg.q_filter, plant)
 
 
+def _constrained_record(u_k: np.ndarray, e_k: np.ndarray, ilc: ConstrainedILC, shift: int) -> np.ndarray:
+    u, u_1d = as_signal(u_k, "u_k")
+    e, _ = as_signal(e_k, "e_k")
+    n = u.shape[0] - shift
+    u_next = u.copy()
+    u_next[:n] = ilc.update(u[:n], e[shift:])
+    u_next[n:] = u_next[n - 1]
+    return restore(u_next, u_1d)
+
+
+def build_constrained(cfg: ConstrainedConfig, plant: PlantModel) -> FeedforwardLearner:
+    """On ``plant.realisation()`` when declared (the sparse QP), else on ``plant.lifted_model()``."""
+    bounds = {"lo": cfg.u_min, "hi": cfg.u_max, "rate": None if cfg.rate_max is None else cfg.rate_max * plant.dt}
+    realisation = plant.realisation()
+    if realisation is not None:
+        ilc = ConstrainedILC(None, cfg.qe, cfg.s, state_space=realisation, shift=plant.shift,
+                             n_samples=plant.n_samples - plant.shift, **bounds)
+    else:
+        ilc = ConstrainedILC(plant.lifted_model(), cfg.qe, cfg.s, n_inputs=plant.n_inputs, **bounds)
+    no_filter = QFilterConfig(cutoff_hz=None)
+    return learner_of(partial(_constrained_record, ilc=ilc, shift=plant.shift), no_filter, plant)
+
+
 INVERSE_MODEL = LawSpec("inverse_model", InverseModelConfig, build_inverse_model, needs_model=True,
                         description="inverse-model ILC (regularised lifted inverse, zero-phase Q)")
 STEEPEST_DESCENT = LawSpec("steepest_descent", SteepestDescentConfig, build_steepest_descent, needs_model=True,
                            description="steepest-descent (lifted gradient) ILC with a line-search step")
+CONSTRAINED = LawSpec("constrained", ConstrainedConfig, build_constrained, needs_model=True,
+                      description="constrained norm-optimal ILC: input and rate bounds, a QP (Clarabel)")

@@ -1,4 +1,5 @@
-"""Experiment ``hand_ilc``: config composition, the PD-type ILC law, the learner's purity and the learning target.
+"""Experiment ``hand_ilc``: config composition, the inertia-weighted PD-type ILC law (its default), the learner's
+purity and the learning target.
 
 The trial manager is not used: the builder, run_trial and update are called directly, as the manager would.
 """
@@ -15,7 +16,7 @@ from omegaconf import OmegaConf
 
 from ilcframe.errors import ConfigError
 from ilcframe.experiment import build_experiment
-from ilcframe.hand.campaign import HandLearnerConfig, pd_type_update
+from ilcframe.hand.ilc_model import PDTypeInertiaConfig, pd_type_update
 from ilcframe.signals import TrialRecord
 
 
@@ -97,4 +98,4 @@ def test_bad_learner_and_memory(full_cfg):
     exp = build_experiment(OmegaConf.create(raw))
     with pytest.raises(ValueError, match="expected"):
         exp.run_trial({"feedforward": np.zeros((10, 2))}, 1, np.random.default_rng(0))
-    assert HandLearnerConfig().gain_matrix == "inertia"
+    assert PDTypeInertiaConfig().gain_matrix == "inertia"

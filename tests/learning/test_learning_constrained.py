@@ -1,5 +1,6 @@
-"""Constrained norm-optimal ILC (OSQP): against the same QP in cvxpy solved by Clarabel, against the closed form
-when no bound binds, and binding input and rate bounds respected."""
+"""Constrained norm-optimal ILC (Clarabel, dense and state-space forms): against the same QP written in cvxpy,
+against the closed form when no bound binds, binding input and rate bounds respected, and updates that are pure
+functions of their arguments (a fresh instance is bit-identical)."""
 
 from __future__ import annotations
 
@@ -53,7 +54,7 @@ def problem(seed, with_r=False):
 
 @pytest.mark.parametrize("with_r", [False, True])
 def test_matches_cvxpy_clarabel_with_binding_bounds(with_r):
-    # tolerance 1e-5 absolute on inputs of size ~1 (OSQP eps 1e-9 + polish; Clarabel tol 1e-10)
+    # tolerance 1e-5 absolute on inputs of size ~1 (both interior-point solves at gap/feasibility tol <= 1e-10)
     G, Qe, S, R, u_k, e_k = problem(2, with_r)
     lo, hi, rate = np.array([-0.8, -0.5]), np.array([0.6, 0.9]), 0.4
     ours = ConstrainedILC(G, Qe, S, R, n_inputs=2, lo=lo, hi=hi, rate=rate).update(u_k, e_k)
@@ -61,7 +62,7 @@ def test_matches_cvxpy_clarabel_with_binding_bounds(with_r):
     np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-5)
     unconstrained = NormOptimalILC(G, Qe, S, R).update(u_k, e_k)
     assert np.abs(unconstrained - ours).max() > 1e-2  # the bounds do bind here
-    # bounds respected to OSQP's feasibility tolerance
+    # bounds respected to the solver's feasibility tolerance
     assert np.all(ours >= lo - 1e-7) and np.all(ours <= hi + 1e-7)
     assert np.abs(np.diff(ours, axis=0)).max() <= rate + 1e-7
     assert np.any(np.isclose(ours, lo, atol=1e-7) | np.isclose(ours, hi, atol=1e-7))
@@ -78,8 +79,8 @@ def test_non_binding_bounds_give_the_closed_form_update(with_r):
     np.testing.assert_allclose(ConstrainedILC(G, Qe, S, R, n_inputs=2).update(u_k, e_k), closed, atol=1e-7)
 
 
-def test_warm_started_campaign_follows_cvxpy_trial_by_trial():
-    # 6 trials on the model with the solver object reused (warm start); each trial against cvxpy, 1e-5
+def test_reused_solver_campaign_follows_cvxpy_trial_by_trial():
+    # 6 trials on the model with the solver object reused (set up once); each trial against cvxpy, 1e-5
     G, Qe, S, _, _, _ = problem(7)
     rng = np.random.default_rng(8)
     r = 2.0 * rng.standard_normal(2 * N)
@@ -124,3 +125,118 @@ def test_refusals():
     lo[N // 2:], hi[N // 2:] = 5.0, 5.0
     with pytest.raises(LearningInputError, match="not solved"):
         ConstrainedILC(G, Qe, S, n_inputs=2, lo=lo, hi=hi, rate=0.1).update(u_k, e_k)
+
+
+# ---- the state-space form, and purity -------------------------------------------------------------------------
+
+def impulse_lifted(A, B, C, n, shift):
+    """G (n p, n m) column by column from simulated impulse responses y(shift .. shift+n-1) of x' = A x + B u,
+    y = C x (a plain loop, independent of lifted.py and structured.py)."""
+    m, p = B.shape[1], C.shape[0]
+    G = np.zeros((n * p, n * m))
+    for j in range(n):
+        for c in range(m):
+            x, ys = np.zeros(A.shape[0]), []
+            for t in range(n + shift):
+                ys.append(C @ x)
+                x = A @ x + (B[:, c] if t == j else 0.0)
+            G[:, j * m + c] = np.array(ys)[shift:].reshape(-1)
+    return G
+
+
+def ss_problem(seed, n=40):
+    rng = np.random.default_rng(seed)
+    e_k = np.column_stack([3 * np.sin(np.linspace(0, 2 * np.pi, n)), 2 * np.sign(np.sin(np.linspace(0, 6, n)))])
+    return impulse_lifted(*MIMO, n, 1), rng.uniform(0.5, 2.0, 2 * n), rng.uniform(0.05, 0.3, 2 * n), \
+        0.1 * rng.standard_normal((n, 2)), e_k + 0.1 * rng.standard_normal((n, 2))
+
+
+@pytest.mark.parametrize(("with_r", "block_length"), [(False, None), (True, 1), (False, 7), (True, 64)])
+def test_state_space_form_matches_cvxpy_with_binding_bounds_and_rates(with_r, block_length):
+    # reference: the QP in u written in cvxpy on G simulated impulse by impulse (no code shared with the condensed
+    # form), solved by Clarabel at tol 1e-10. Agreement to 1e-7 absolute on inputs of size ~1: both are interior-
+    # point solutions at gap/feasibility tolerances ~1e-10 on an objective of size ~400 (differences <= 2e-9
+    # seen); time-varying per-sample bounds, a per-channel rate bound; both kinds bind.
+    n = 40
+    G, qe, s, u_k, e_k = ss_problem(12, n)
+    R = np.full(2 * n, 0.02) if with_r else None
+    t = np.arange(n)[:, None]
+    hi = np.where(t < n // 2, 0.9, 0.6) * np.ones((1, 2))
+    lo = -np.array([0.7, 1.0])
+    rate = np.array([0.15, 0.25])
+    ilc = ConstrainedILC(None, qe, s, R, lo=lo, hi=hi, rate=rate, state_space=(*MIMO, None), shift=1, n_samples=n,
+                         block_length=block_length)
+    assert ilc.form == "state_space"
+    ours = ilc.update(u_k, e_k)
+    ref = cvxpy_reference(G, np.diag(qe), np.diag(s), None if R is None else np.diag(R), u_k, e_k, lo, hi,
+                          np.tile(rate, n - 1))
+    np.testing.assert_allclose(ours, ref, rtol=0, atol=1e-7)
+    at_bound = np.isclose(ours, hi, atol=1e-7) | np.isclose(ours, lo, atol=1e-7)
+    at_rate = np.isclose(np.abs(np.diff(ours, axis=0)), rate, atol=1e-7)
+    assert at_bound.sum() >= 5 and at_rate.sum() >= 5  # both kinds bind
+    assert np.all(ours <= hi + 1e-8) and np.all(ours >= lo - 1e-8)
+    assert np.all(np.abs(np.diff(ours, axis=0)) <= rate + 1e-8)
+    # the dense form (on the same G) solves the same QP: 1e-7 (two interior-point solutions, ~1e-10 seen)
+    dense = ConstrainedILC(G, qe, s, R, n_inputs=2, lo=lo, hi=hi, rate=rate)
+    np.testing.assert_allclose(dense.update(u_k, e_k), ours, rtol=0, atol=1e-7)
+
+
+def test_state_space_form_without_binding_bounds_is_the_closed_form():
+    # no bound binds: the QP minimiser is the closed-form update, here the dense normal equations; 1e-7 absolute
+    n = 30
+    G, qe, s, u_k, e_k = ss_problem(13, n)
+    H = G.T @ np.diag(qe) @ G + np.diag(s)
+    closed = u_k + np.linalg.solve(H, G.T @ (qe * e_k.reshape(-1))).reshape(n, 2)
+    wide = 10 * np.abs(closed).max()
+    ilc = ConstrainedILC(None, qe, s, lo=-wide, hi=wide, rate=2 * wide, state_space=(*MIMO, None), shift=1,
+                         n_samples=n)
+    np.testing.assert_allclose(ilc.update(u_k, e_k), closed, rtol=0, atol=1e-7)
+
+
+@pytest.mark.parametrize("form", ["dense", "state_space"])
+def test_a_fresh_instance_returns_bit_identical_updates(form):
+    # instance A runs updates 1..5 of a campaign on a mismatched, noisy plant (bounds and rates binding); a fresh
+    # instance B, as a resumed campaign builds it, runs only update 5 on A's (u_5, e_5): np.array_equal
+    A, B, C = MIMO
+    n = 40
+    kw = {"lo": -0.5, "hi": 0.5, "rate": 0.1}
+
+    def make():
+        if form == "dense":
+            return ConstrainedILC(impulse_lifted(A, B, C, n, 1), 1.0, 0.05, 0.001, n_inputs=2, **kw)
+        return ConstrainedILC(None, 1.0, 0.05, 0.001, state_space=(A, B, C, None), shift=1, n_samples=n, **kw)
+
+    rng = np.random.default_rng(14)
+    G_true = impulse_lifted(0.97 * A, 1.05 * B, C, n, 1)
+    r = np.column_stack([np.sin(np.linspace(0, 2 * np.pi, n)), np.sign(np.sin(np.linspace(0, 9, n)))])
+    a = make()
+    u, records = np.zeros((n, 2)), []
+    for _ in range(5):
+        e = r - (G_true @ u.reshape(-1)).reshape(n, 2) + 1e-3 * rng.standard_normal((n, 2))
+        records.append((u, e))
+        u = a.update(u, e)
+    assert np.isclose(np.abs(u), 0.5, atol=1e-7).sum() >= 5  # bounds bind
+    assert np.isclose(np.abs(np.diff(u, axis=0)), 0.1, atol=1e-7).sum() >= 5  # and rates
+    assert np.array_equal(make().update(*records[-1]), u)
+
+
+def test_state_space_refusals():
+    n = 10
+    ss = (*MIMO, None)
+    with pytest.raises(LearningInputError, match="needs n_samples"):
+        ConstrainedILC(None, 1.0, 0.1, state_space=ss, shift=1)
+    with pytest.raises(LearningInputError, match="n_inputs = 3"):
+        ConstrainedILC(None, 1.0, 0.1, n_inputs=3, state_space=ss, shift=1, n_samples=n)
+    with pytest.raises(LearningInputError, match="presolve_enable"):
+        ConstrainedILC(None, 1.0, 0.1, state_space=ss, shift=1, n_samples=n, presolve_enable=True)
+    with pytest.raises(LearningInputError, match="not a Clarabel setting"):
+        ConstrainedILC(None, 1.0, 0.1, state_space=ss, shift=1, n_samples=n, eps_abs=1e-3)
+    with pytest.raises(LearningInputError, match="positive definite"):
+        ConstrainedILC(None, 1.0, 0.0, state_space=ss, shift=1, n_samples=n)
+    with pytest.raises(LearningInputError, match="disagree"):
+        ConstrainedILC(impulse_lifted(MIMO[0], MIMO[1], MIMO[2], n, 0), 1.0, 0.1, state_space=ss, shift=1)
+    with pytest.raises(LearningInputError, match="shift is read only with state_space"):
+        ConstrainedILC(impulse_lifted(*MIMO, n, 1), 1.0, 0.1, n_inputs=2, shift=1)
+    ilc = ConstrainedILC(None, 1.0, 0.1, state_space=ss, shift=1, n_samples=n, lo=-1.0, hi=1.0)
+    with pytest.raises(LearningInputError, match="need G of shape"):
+        ilc.update(np.zeros((n + 1, 2)), np.zeros((n + 1, 2)))

@@ -14,7 +14,9 @@ from _support import assert_runs_identical, compose_config
 from ilcframe.errors import ConfigError
 from ilcframe.learning import registry
 from ilcframe.learning.learners import NormOptimalConfig, PDTypeConfig, PTypeConfig, QFilterConfig
-from ilcframe.learning.lifted_laws import InverseModelConfig, SteepestDescentConfig
+from ilcframe.learning.lifted_laws import ConstrainedConfig, InverseModelConfig, SteepestDescentConfig
+from ilcframe.learning.linearised import LinearisedNormOptimalConfig
+from ilcframe.learning.model_free import ModelFreeConfig
 from ilcframe.learning.registry import (
     LawSpec,
     PlantModel,
@@ -30,7 +32,9 @@ from ilcframe.runner.resume import resume_config
 from ilcframe.signals import TrialRecord
 
 BUILTIN = {"p_type": PTypeConfig, "pd_type": PDTypeConfig, "norm_optimal": NormOptimalConfig,
-           "inverse_model": InverseModelConfig, "steepest_descent": SteepestDescentConfig}
+           "inverse_model": InverseModelConfig, "steepest_descent": SteepestDescentConfig,
+           "constrained": ConstrainedConfig, "norm_optimal_ltv": LinearisedNormOptimalConfig,
+           "model_free": ModelFreeConfig}
 N = 50
 
 
@@ -45,8 +49,9 @@ def test_the_builtin_laws_are_registered_with_their_config_classes():
         assert spec.name == name and spec.config is cls
         assert dataclasses.fields(cls)[0].name == "name" and cls().name == name
     assert law_spec("norm_optimal").needs_model and not law_spec("pd_type").needs_model
-    for cls in BUILTIN.values():  # the Q-filter config is one class, shared
-        assert {f.name: f.type for f in dataclasses.fields(cls)}["q_filter"] in (QFilterConfig, "QFilterConfig")
+    for name, cls in BUILTIN.items():  # the Q-filter config is one class, shared (a bounded law has none)
+        types = {f.name: f.type for f in dataclasses.fields(cls)}
+        assert types.get("q_filter") in (QFilterConfig, "QFilterConfig") or name == "constrained"
 
 
 def test_an_unknown_name_lists_the_registered_names_with_a_hint():
@@ -122,8 +127,10 @@ def test_every_law_updates_purely_and_learns_on_its_model(name):
     # a first-order lag y(t+1) = 0.9 y(t) + 0.1 u(t): e = r - G u, G lower-triangular (shift 1)
     h = 0.1 * 0.9 ** np.arange(N - 1)
     G = np.array([[h[i - j] if i >= j else 0.0 for j in range(N - 1)] for i in range(N - 1)])
-    plant = PlantModel(n_samples=N, n_inputs=1, dt=0.01, lifted=lambda: G, shift=1)
-    learner = build_learner({"name": name, "q_filter": {"cutoff_hz": None}}, plant)
+    plant = PlantModel(n_samples=N, n_inputs=1, dt=0.01, lifted=lambda: G, shift=1, linearised=lambda x: G,
+                       trajectory_signal="error")  # an LTI plant: its linearisation along any trajectory is G
+    section = {"name": name} if name == "constrained" else {"name": name, "q_filter": {"cutoff_hz": None}}
+    learner = build_learner(section, plant)
     r = np.sin(np.linspace(0, np.pi, N))[:, None]
     memory = learner.initial()
     assert memory["feedforward"].shape == (N, 1) and not memory["feedforward"].any()

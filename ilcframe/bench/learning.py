@@ -1,0 +1,194 @@
+"""``python -m ilcframe.bench learning``: every registered learning law on the same plants, side by side.
+
+Plants (``--plants``):
+- ``first_order``: y(t+1) = a y(t) + b u(t) + d(t), a = 0.95, b = 0.05, dt = 0.01 s, 3 s; a smooth reference, a
+  repeating disturbance d and measurement noise (sigma 1e-4); its learner's model is the lifted (a, b_model).
+- ``finger``: the ``finger`` experiment (the Pymunk rig; its learner's model is the linear PD loop without
+  gravity, friction or payload, so every case carries that unmodelled part too).
+- ``hand_index``: the ``hand_ilc`` experiment on the index finger alone (``hand.active=[index]``, 3 inputs).
+
+Cases, for each plant: the model as configured (``model_error`` 0), the model's gain 20 % high (b_model = 1.2 b;
+the finger's and the hand's believed inertia 1/1.2 of theirs, ``model_error`` 0.2), and an input bound that binds
+(``input_bound``: 0.7 times the peak feedforward the default law learns unbounded): the plant saturates the
+feedforward it applies at +-bound, and a law with bounds of its own (``constrained``) is told them.
+
+Each law runs ``--trials`` trials (every rollout counts, the model-free law's probes included) from zero
+feedforward, with its registered defaults; the plant's error metric (``first_order``: RMS error; the
+experiments: their primary metric) gives, relative to trial 1: the first trial at or below 10 % and 1 % (null:
+never), and the last trial's ratio; ``update_ms`` is the median time of ``learner.update``. One JSON line per law
+and case; ``--figure PATH`` draws error ratio against trial, a panel per plant and case.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import statistics
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+
+from ilcframe.bench._util import emit
+from ilcframe.config.store import compose_config
+from ilcframe.experiment import build_experiment
+from ilcframe.learning.lifted import lifted_matrix
+from ilcframe.learning.registry import PlantModel, build_learner, law_names, law_spec
+from ilcframe.signals import TrialRecord
+
+MODEL_ERROR = 0.2  # relative error of the model's input gain
+BOUND_FRACTION = 0.7  # the binding input bound, times the unbounded default law's peak feedforward
+PLANTS = ("first_order", "finger", "hand_index")
+
+
+class FirstOrder:
+    """The first-order plant as an experiment: ``learner``, ``plant_model()``, ``run_trial``; metric rms_error."""
+
+    primary_metric = "rms_error"
+    a, b, dt, duration, noise = 0.95, 0.05, 0.01, 3.0, 1e-4
+
+    def __init__(self, learner_section: dict, model_gain: float = 1.0):
+        self.t = np.arange(round(self.duration / self.dt) + 1) * self.dt
+        s = np.clip(self.t / self.duration, 0, 1)
+        self.r = (10 * s**3 - 15 * s**4 + 6 * s**5)[:, None]  # rest to rest, 0 -> 1
+        self.d = 0.05 * np.sin(2 * np.pi * 0.7 * self.t)[:, None]
+        self.model_gain = model_gain
+        self.learner = build_learner(learner_section, self.plant_model(), default="pd_type")
+
+    def plant_model(self) -> PlantModel:
+        n, b_model = self.t.size, self.b * self.model_gain
+        A, B, C, D = np.array([[self.a]]), np.array([[b_model]]), np.eye(1), np.zeros((1, 1))
+        return PlantModel(n_samples=n, n_inputs=1, dt=self.dt, shift=1, state_space=(A, B, C, D),
+                          lifted=lambda: lifted_matrix(A, B, C, D, n - 1, relative_degree_shift=1),
+                          linearised=lambda x: lifted_matrix(A, B, C, D, n - 1, relative_degree_shift=1),
+                          trajectory_signal="measured")
+
+    def run_trial(self, memory, k: int, rng: np.random.Generator) -> TrialRecord:
+        u = memory["feedforward"][:, 0]
+        y = np.zeros(self.t.size)
+        for i in range(self.t.size - 1):
+            y[i + 1] = self.a * y[i] + self.b * u[i] + self.d[i, 0]
+        meas = y + rng.normal(0, self.noise, y.size)
+        e_true = self.r[:, 0] - y
+        return TrialRecord(t=self.t, signals={"error": (self.r[:, 0] - meas)[:, None], "measured": meas[:, None]},
+                           metrics={"rms_error": float(np.sqrt(np.mean(e_true[1:] ** 2)))})
+
+
+@dataclass(frozen=True)
+class Plant:
+    """How the bench builds a plant for a law: ``make(learner_section, model_error)`` -> an experiment."""
+
+    name: str
+    make: Callable[[dict, float], object]
+    trials: int
+
+
+def _experiment(base: list[str], model_error_overrides: Callable[[float], list[str]]):
+    def make(learner: dict, model_error: float):
+        over = [*base, *(f"++learner.{k}={v!r}" if not isinstance(v, str) else f"++learner.{k}={v}"
+                         for k, v in learner.items())]
+        if model_error:
+            over += model_error_overrides(model_error)
+        return build_experiment(compose_config("config", over))
+    return make
+
+
+def plants(trials: int) -> dict[str, Plant]:
+    """The plants on offer; a model error ``me`` makes the model's input gain (1 + me) times the plant's."""
+    return {
+        "first_order": Plant("first_order", lambda learner, me: FirstOrder(learner, model_gain=1 + me), trials),
+        "finger": Plant("finger", _experiment(["experiment=finger"],  # believed inertia 5e-3 kg m^2 / (1 + me)
+                                              lambda me: [f"model.joint_inertia={5e-3 / (1 + me)!r}"]), trials),
+        "hand_index": Plant("hand_index", _experiment(  # the plant's links (1 + me) times heavier still
+            ["experiment=hand_ilc", "hand.active=[index]"], lambda me: [f"hand.plant.mass_scale={1.3 * (1 + me)!r}"]),
+            max(8, trials // 2)),
+    }
+
+
+def run_law(exp, trials: int, bound: float | None, seed: int = 0) -> tuple[list[float], list[float], float]:
+    """(error metric per trial, update seconds per trial, peak |feedforward| learned) of ``exp``'s learner."""
+    rng = np.random.default_rng(seed)
+    memory = exp.learner.initial()
+    key = getattr(exp.plant_model(), "memory_key", "feedforward") if hasattr(exp, "plant_model") else "feedforward"
+    errors, updates, peak = [], [], 0.0
+    for k in range(1, trials + 1):
+        applied = memory if bound is None else {**memory, key: np.clip(memory[key], -bound, bound)}
+        record = exp.run_trial(applied, k, rng)
+        errors.append(float(record.metrics[exp.primary_metric]))
+        t0 = time.perf_counter()
+        memory = exp.learner.update(memory, record, k)
+        updates.append(time.perf_counter() - t0)
+        peak = max(peak, float(np.max(np.abs(memory[key]))))
+    return errors, updates, peak
+
+
+def _trials_to(errors: Sequence[float], fraction: float) -> int | None:
+    return next((k for k, e in enumerate(errors, 1) if e <= fraction * errors[0]), None)
+
+
+def _learner_section(law: str, bound: float | None) -> dict:
+    """``learner.name`` and, for a law with bounds of its own, the bound (``u_min``, ``u_max``)."""
+    fields = {f.name for f in dataclasses.fields(law_spec(law).config)}
+    if bound is None or not {"u_min", "u_max"} <= fields:
+        return {"name": law}
+    return {"name": law, "u_min": -bound, "u_max": bound}
+
+
+def draw(results: dict[tuple[str, str], dict[str, list[float]]], path: str) -> None:
+    from matplotlib.figure import Figure
+
+    keys = sorted(results)
+    plants_ = sorted({p for p, _ in keys}, key=PLANTS.index)
+    cases = ["model as given", "model gain +20 %", "input bound"]
+    fig = Figure(figsize=(4.2 * len(cases), 3.2 * len(plants_)), layout="constrained")
+    axes = fig.subplots(len(plants_), len(cases), squeeze=False)
+    for i, plant in enumerate(plants_):
+        for j, case in enumerate(cases):
+            ax = axes[i][j]
+            for law, errs in results.get((plant, case), {}).items():
+                ax.semilogy(np.arange(1, len(errs) + 1), np.asarray(errs) / errs[0], label=law, lw=1.4)
+            ax.axhline(0.1, color="0.6", ls=":", lw=1)
+            ax.axhline(0.01, color="0.6", ls=":", lw=1)
+            ax.set_title(f"{plant}: {case}", fontsize=10)
+            ax.set_xlabel("trial")
+            if j == 0:
+                ax.set_ylabel("error / trial 1's")
+            ax.grid(True, which="major", alpha=0.3)
+    axes[0][-1].legend(fontsize=7, loc="upper right")
+    fig.savefig(path, dpi=110)
+
+
+def main(argv: list[str]) -> None:
+    ap = argparse.ArgumentParser(prog="python -m ilcframe.bench learning")
+    ap.add_argument("--plants", default=",".join(PLANTS), help=f"comma-separated subset of {list(PLANTS)}")
+    ap.add_argument("--laws", default="", help="comma-separated learner names (default: every registered law)")
+    ap.add_argument("--trials", type=int, default=30, help="trials per law and case (hand_index: half)")
+    ap.add_argument("--figure", default="", help="write the error-against-trial figure here (PNG)")
+    args = ap.parse_args(argv)
+    laws = [n for n in (args.laws.split(",") if args.laws else law_names()) if n]
+    offered = plants(args.trials)
+    results: dict[tuple[str, str], dict[str, list[float]]] = {}
+    for plant_name in args.plants.split(","):
+        plant = offered[plant_name]
+        _, _, peak = run_law(plant.make({}, 0.0), plant.trials, None)  # the default law's unbounded feedforward
+        bound = BOUND_FRACTION * peak
+        for case, model_error, case_bound in (("model as given", 0.0, None), ("model gain +20 %", MODEL_ERROR, None),
+                                              ("input bound", 0.0, bound)):
+            for law in laws:
+                try:
+                    exp = plant.make(_learner_section(law, case_bound), model_error)
+                except Exception as e:  # a law this plant cannot take (e.g. a SISO-only law on 3 inputs)
+                    emit("learning", algorithm=law, plant=plant_name, model_error=model_error, input_bound=case_bound,
+                         skipped=f"{type(e).__name__}: {e}")
+                    continue
+                errors, updates, _ = run_law(exp, plant.trials, case_bound)
+                results.setdefault((plant_name, case), {})[law] = errors
+                emit("learning", algorithm=law, plant=plant_name, model_error=model_error,
+                     input_bound=None if case_bound is None else round(case_bound, 6),
+                     trials_to_10pct=_trials_to(errors, 0.1), trials_to_1pct=_trials_to(errors, 0.01),
+                     final_ratio=round(errors[-1] / errors[0], 6), update_ms=round(statistics.median(updates) * 1e3, 3),
+                     trials=plant.trials, needs_model=law_spec(law).needs_model)
+    if args.figure:
+        draw(results, args.figure)
+        emit("learning_figure", path=args.figure)
