@@ -24,7 +24,9 @@ def _trials(run):
 
 #: law -> the overrides selecting it: the shipped config is PD-type, so another law drops the keys it lacks
 LAWS = {"pd_type": ["learner.name=pd_type"],
-        "norm_optimal": ["learner.name=norm_optimal", "~learner.kLP", "~learner.kLD"]}
+        "norm_optimal": ["learner.name=norm_optimal", "~learner.kLP", "~learner.kLD"],
+        "constrained": ["learner.name=constrained", "~learner.kLP", "~learner.kLD", "~learner.q_filter",
+                        "+learner.u_max=1.5", "+learner.u_min=-1.5"]}
 
 
 @pytest.mark.slow
@@ -41,7 +43,8 @@ def test_plugin_experiment_runs_and_resumes_through_the_cli(plugin_env, tmp_path
     first = _trials(run)
     assert [t["k"] for t in first] == [1, 2, 3]
     rms = [t["rms_error_m"] for t in first]
-    # it learns: pd_type 12.2 -> 6.8 mm with the shipped gains, norm_optimal 12.2 -> 0.95 mm (measured)
+    # it learns: pd_type 12.2 -> 6.8 mm with the shipped gains, norm_optimal 12.2 -> 0.95 mm, constrained
+    # (feedforward within +-1.5 N) 12.2 -> 0.92 mm (measured)
     assert rms[2] < (0.8 if law == "pd_type" else 0.2) * rms[0]
 
     p = run_cli([f"resume={run}", "campaign.n_trials=5"], cwd=tmp_path, env=plugin_env)
