@@ -5,7 +5,9 @@ Plants (``--plants``):
   repeating disturbance d and measurement noise (sigma 1e-4); its learner's model is the lifted (a, b_model).
 - ``finger``: the ``finger`` experiment (the Pymunk rig; its learner's model is the linear PD loop without
   gravity, friction or payload, so every case carries that unmodelled part too).
-- ``hand_index``: the ``hand_ilc`` experiment on the index finger alone (``hand.active=[index]``, 3 inputs).
+- ``hand_index``: the ``hand_ilc`` experiment on the index finger alone (``hand.active=[index]``, 3 inputs), over a
+  5 s grasp (``hand.tf=5``); its norm-optimal laws weigh the input change with s = 1000 (their default 1e-4 asks
+  for the ~10 N m that would cancel the start-up error at t = 0, and diverges).
 
 Cases, for each plant: the model as configured (``model_error`` 0), the model's gain 20 % high (b_model = 1.2 b;
 the finger's and the hand's believed inertia 1/1.2 of theirs, ``model_error`` 0.2), and an input bound that binds
@@ -15,7 +17,10 @@ feedforward it applies at +-bound, and a law with bounds of its own (``constrain
 Each law runs ``--trials`` trials (every rollout counts, the model-free law's probes included) from zero
 feedforward, with its registered defaults; the plant's error metric (``first_order``: RMS error; the
 experiments: their primary metric) gives, relative to trial 1: the first trial at or below 10 % and 1 % (null:
-never), and the last trial's ratio; ``update_ms`` is the median time of ``learner.update``. One JSON line per law
+never), and the last learned trial's ratio (a probe trial's error is not the learned input's: the model-free law's
+probes count as trials but not as errors); ``update_ms`` is the median time of ``learner.update``. A law that
+refuses the plant (the SISO-only model-free law on 3 inputs, the hand's inertia law elsewhere) is reported as
+skipped, with its reason. One JSON line per law
 and case; ``--figure PATH`` draws error ratio against trial, a panel per plant and case.
 """
 
@@ -23,17 +28,20 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import statistics
 import time
-from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
 
 import numpy as np
 
 from ilcframe.bench._util import emit
 from ilcframe.config.store import compose_config
+from ilcframe.errors import DivergenceError, IlcError
 from ilcframe.experiment import build_experiment
 from ilcframe.learning.lifted import lifted_matrix
+from ilcframe.learning.model_free import is_probe
 from ilcframe.learning.registry import PlantModel, build_learner, law_names, law_spec
 from ilcframe.signals import TrialRecord
 
@@ -82,6 +90,7 @@ class Plant:
     name: str
     make: Callable[[dict, float], object]
     trials: int
+    law_settings: Mapping[str, dict] = field(default_factory=dict)  # keys a law needs on this plant
 
 
 def _experiment(base: list[str], model_error_overrides: Callable[[float], list[str]]):
@@ -100,22 +109,31 @@ def plants(trials: int) -> dict[str, Plant]:
         "first_order": Plant("first_order", lambda learner, me: FirstOrder(learner, model_gain=1 + me), trials),
         "finger": Plant("finger", _experiment(["experiment=finger"],  # believed inertia 5e-3 kg m^2 / (1 + me)
                                               lambda me: [f"model.joint_inertia={5e-3 / (1 + me)!r}"]), trials),
+        # a 5 s grasp (the paper's is 20 s): N = 501 samples of 3 inputs keep the dense lifted laws affordable
         "hand_index": Plant("hand_index", _experiment(  # the plant's links (1 + me) times heavier still
-            ["experiment=hand_ilc", "hand.active=[index]"], lambda me: [f"hand.plant.mass_scale={1.3 * (1 + me)!r}"]),
-            max(8, trials // 2)),
+            ["experiment=hand_ilc", "hand.active=[index]", "hand.tf=5.0"],
+            lambda me: [f"hand.plant.mass_scale={1.3 * (1 + me)!r}"]), max(8, trials // 2),
+            law_settings={law: {"s": 1000.0} for law in ("norm_optimal", "constrained", "norm_optimal_ltv")}),
     }
 
 
 def run_law(exp, trials: int, bound: float | None, seed: int = 0) -> tuple[list[float], list[float], float]:
-    """(error metric per trial, update seconds per trial, peak |feedforward| learned) of ``exp``'s learner."""
+    """(error metric per trial, update seconds per trial, peak |feedforward| learned) of ``exp``'s learner; a trial
+    whose simulation diverges ends the run, its error inf; a probe trial's error is nan (it counts as a trial, but
+    its error is not the learned input's)."""
     rng = np.random.default_rng(seed)
     memory = exp.learner.initial()
     key = getattr(exp.plant_model(), "memory_key", "feedforward") if hasattr(exp, "plant_model") else "feedforward"
     errors, updates, peak = [], [], 0.0
     for k in range(1, trials + 1):
         applied = memory if bound is None else {**memory, key: np.clip(memory[key], -bound, bound)}
-        record = exp.run_trial(applied, k, rng)
-        errors.append(float(record.metrics[exp.primary_metric]))
+        probe = is_probe(memory)
+        try:
+            record = exp.run_trial(applied, k, rng)
+        except DivergenceError:
+            errors.append(math.inf)
+            break
+        errors.append(math.nan if probe else float(record.metrics[exp.primary_metric]))
         t0 = time.perf_counter()
         memory = exp.learner.update(memory, record, k)
         updates.append(time.perf_counter() - t0)
@@ -124,15 +142,22 @@ def run_law(exp, trials: int, bound: float | None, seed: int = 0) -> tuple[list[
 
 
 def _trials_to(errors: Sequence[float], fraction: float) -> int | None:
-    return next((k for k, e in enumerate(errors, 1) if e <= fraction * errors[0]), None)
+    return next((k for k, e in enumerate(errors, 1) if e <= fraction * errors[0]), None)  # nan compares False
 
 
-def _learner_section(law: str, bound: float | None) -> dict:
-    """``learner.name`` and, for a law with bounds of its own, the bound (``u_min``, ``u_max``)."""
+def _final_ratio(errors: Sequence[float]) -> float | None:
+    """The last learned trial's error over trial 1's (probes skipped); None when the run diverged."""
+    last = next(e for e in reversed(errors) if not math.isnan(e))
+    return None if math.isinf(last) else round(last / errors[0], 6)
+
+
+def _learner_section(law: str, bound: float | None, settings: Mapping[str, dict]) -> dict:
+    """``learner.name``, the plant's settings for the law, and for a law with bounds of its own the bound."""
     fields = {f.name for f in dataclasses.fields(law_spec(law).config)}
-    if bound is None or not {"u_min", "u_max"} <= fields:
-        return {"name": law}
-    return {"name": law, "u_min": -bound, "u_max": bound}
+    section = {"name": law, **settings.get(law, {})}
+    if bound is not None and {"u_min", "u_max"} <= fields:
+        section.update(u_min=-bound, u_max=bound)
+    return section
 
 
 def draw(results: dict[tuple[str, str], dict[str, list[float]]], path: str) -> None:
@@ -147,7 +172,12 @@ def draw(results: dict[tuple[str, str], dict[str, list[float]]], path: str) -> N
         for j, case in enumerate(cases):
             ax = axes[i][j]
             for law, errs in results.get((plant, case), {}).items():
-                ax.semilogy(np.arange(1, len(errs) + 1), np.asarray(errs) / errs[0], label=law, lw=1.4)
+                ratio = np.asarray(errs) / errs[0]
+                learned = np.isfinite(ratio)  # probe trials (nan) are left out, the line joins the learned ones
+                trial = np.arange(1, len(errs) + 1)
+                line, = ax.semilogy(trial[learned], ratio[learned], label=law, lw=1.4)
+                if np.isinf(ratio[-1]):  # a diverged simulation: marked at the last trial before it
+                    ax.plot(trial[learned][-1], ratio[learned][-1], "x", color=line.get_color(), ms=8)
             ax.axhline(0.1, color="0.6", ls=":", lw=1)
             ax.axhline(0.01, color="0.6", ls=":", lw=1)
             ax.set_title(f"{plant}: {case}", fontsize=10)
@@ -177,18 +207,20 @@ def main(argv: list[str]) -> None:
                                               ("input bound", 0.0, bound)):
             for law in laws:
                 try:
-                    exp = plant.make(_learner_section(law, case_bound), model_error)
-                except Exception as e:  # a law this plant cannot take (e.g. a SISO-only law on 3 inputs)
+                    exp = plant.make(_learner_section(law, case_bound, plant.law_settings), model_error)
+                    errors, updates, _ = run_law(exp, plant.trials, case_bound)
+                except IlcError as e:  # a law this plant cannot take (a SISO-only law on 3 inputs), or that fails
                     emit("learning", algorithm=law, plant=plant_name, model_error=model_error, input_bound=case_bound,
                          skipped=f"{type(e).__name__}: {e}")
                     continue
-                errors, updates, _ = run_law(exp, plant.trials, case_bound)
                 results.setdefault((plant_name, case), {})[law] = errors
                 emit("learning", algorithm=law, plant=plant_name, model_error=model_error,
                      input_bound=None if case_bound is None else round(case_bound, 6),
                      trials_to_10pct=_trials_to(errors, 0.1), trials_to_1pct=_trials_to(errors, 0.01),
-                     final_ratio=round(errors[-1] / errors[0], 6), update_ms=round(statistics.median(updates) * 1e3, 3),
-                     trials=plant.trials, needs_model=law_spec(law).needs_model)
+                     final_ratio=_final_ratio(errors),
+                     update_ms=round(statistics.median(updates) * 1e3, 3),
+                     trials=plant.trials, diverged_at=len(errors) if math.isinf(errors[-1]) else None,
+                     needs_model=law_spec(law).needs_model)
     if args.figure:
         draw(results, args.figure)
         emit("learning_figure", path=args.figure)

@@ -76,7 +76,8 @@ log = logging.getLogger(__name__)
 
 #: the laws the ``learner`` section offers to composition (any registered law can be named; another's own keys
 #: are then added with ``+learner.<key>=``)
-LEARNER_LAWS = ("pd_type_inertia", "norm_optimal", "inverse_model", "steepest_descent")
+LEARNER_LAWS = ("pd_type_inertia", "norm_optimal", "inverse_model", "steepest_descent", "constrained",
+                "norm_optimal_ltv")
 #: the ``learner`` section's schema: ``name`` and the keys of :data:`LEARNER_LAWS`, each with its law's default
 HandLearnerSection = learner_section(LEARNER_LAWS, default="pd_type_inertia", cls_name="HandLearnerSection",
                                      module=__name__)

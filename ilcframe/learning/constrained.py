@@ -57,6 +57,9 @@ DEFAULT_SETTINGS = {"verbose": False, "presolve_enable": False, "input_sparse_dr
 _FORM_SETTINGS = {"dense": {"direct_solve_method": "faer", "max_threads": 1},
                   "state_space": {"direct_solve_method": "qdldl"}}
 _ACCEPTED = ("Solved", "AlmostSolved")
+#: the tolerances of a second solve when the first stalls (Clarabel's defaults): a badly scaled plant (e.g. the
+#: hand's inverse inertias, 1e3 to 1e6) can leave the tight default gap out of reach, ending in InsufficientProgress
+RELAXED_TOLERANCES = {"tol_gap_abs": 1e-8, "tol_gap_rel": 1e-8, "tol_feas": 1e-8}
 
 
 @dataclass(frozen=True)
@@ -78,6 +81,7 @@ class SolveInfo:
     iter: int
     solve_time: float
     obj_val: float
+    relaxed: bool = False  # solved with RELAXED_TOLERANCES after the tight solve stalled
 
 
 def _bound(b: object, n: int, m: int, name: str, fill: float) -> np.ndarray:
@@ -217,9 +221,20 @@ class ConstrainedILC:
         cones = ([clarabel.ZeroConeT(eq.shape[0])] if eq.shape[0] else []) + (
             [clarabel.NonnegativeConeT(A.shape[0] - eq.shape[0])] if A.shape[0] > eq.shape[0] else [])
         self._n_eq = eq.shape[0]
-        self._solver = clarabel.DefaultSolver(P, np.zeros(P.shape[0]), A, np.zeros(A.shape[0]), cones,
-                                              _settings(self.form, settings))
+        self._problem = (P, A, cones)
+        self._settings = settings
+        self._solver = self._new_solver(settings)
+        self._relaxed_solver: clarabel.DefaultSolver | None = None  # set up the first time a solve stalls
         self.last_info: SolveInfo | None = None
+
+    def _new_solver(self, settings: dict[str, object]) -> clarabel.DefaultSolver:
+        P, A, cones = self._problem
+        return clarabel.DefaultSolver(P, np.zeros(P.shape[0]), A, np.zeros(A.shape[0]), cones,
+                                      _settings(self.form, settings))
+
+    def _solve(self, solver: clarabel.DefaultSolver, q: np.ndarray, b: np.ndarray):
+        solver.update(q=q, b=b)
+        return solver.solve()
 
     def _q(self, u: np.ndarray, e: np.ndarray) -> np.ndarray:
         if self.form == "dense":
@@ -235,10 +250,15 @@ class ConstrainedILC:
         u, e, m, u_1d = self._record(u_k, e_k)
         Au = self._box @ u
         b = np.concatenate([np.zeros(self._n_eq), self._upper - Au[self._fin_hi], Au[self._fin_lo] - self._lower])
-        self._solver.update(q=self._q(u, e), b=b)
-        sol = self._solver.solve()
-        status = str(sol.status)
-        self.last_info = SolveInfo(status, int(sol.iterations), float(sol.solve_time), float(sol.obj_val))
+        q = self._q(u, e)
+        sol = self._solve(self._solver, q, b)
+        status, relaxed = str(sol.status), False
+        if status == "InsufficientProgress":  # the same QP again at looser tolerances, from a solver of its own
+            if self._relaxed_solver is None:
+                self._relaxed_solver = self._new_solver({**self._settings, **RELAXED_TOLERANCES})
+            sol = self._solve(self._relaxed_solver, q, b)
+            status, relaxed = str(sol.status), True
+        self.last_info = SolveInfo(status, int(sol.iterations), float(sol.solve_time), float(sol.obj_val), relaxed)
         if status not in _ACCEPTED:
             raise LearningInputError(
                 f"constrained ILC QP not solved: Clarabel status '{status}' after {sol.iterations} iterations; "

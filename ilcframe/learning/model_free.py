@@ -83,6 +83,12 @@ class ModelFreeConfig:
         check(0 < self.step_scale <= 1, "step_scale", f"must be in (0, 1], got {self.step_scale}")
 
 
+def is_probe(memory: Memory) -> bool:
+    """Whether the next trial of this memory is a probe (its error is not the learned input's); False for a memory
+    of any other law."""
+    return int(memory.get(PREFIX + "phase", NOMINAL)) != NOMINAL
+
+
 def _phase(value: int) -> np.ndarray:
     return np.asarray(value, dtype=np.int64)
 

@@ -52,5 +52,5 @@ def test_norm_optimal_finger_learns_fast_on_the_mismatched_rig():
         rec = exp.run_trial(memory, k, np.random.default_rng(k))
         errs.append(rec.metrics["rms_joint_error_rad"])
         memory = exp.learner.update(memory, rec, k)
-    # measured: 0.098 -> 0.0003 rad in 6 trials (~300x) although the model lacks payload, gravity, Coulomb
+    # measured: 0.091 -> 0.00022 rad in 6 trials (~400x) although the model lacks payload, gravity, Coulomb
     assert errs[-1] < errs[0] / 50

@@ -240,3 +240,31 @@ def test_state_space_refusals():
     ilc = ConstrainedILC(None, 1.0, 0.1, state_space=ss, shift=1, n_samples=n, lo=-1.0, hi=1.0)
     with pytest.raises(LearningInputError, match="need G of shape"):
         ilc.update(np.zeros((n + 1, 2)), np.zeros((n + 1, 2)))
+
+
+def test_a_stalled_solve_is_repeated_at_clarabels_default_tolerances(monkeypatch):
+    # A badly scaled plant (the hand's inverse inertias) can end the tight solve in InsufficientProgress: the update
+    # then solves the same QP at RELAXED_TOLERANCES (a solver of its own), and says so in last_info.
+    from types import SimpleNamespace
+
+    from ilcframe.learning import constrained
+
+    n = 40
+    h = 0.1 * 0.9 ** np.arange(n)
+    G = np.array([[h[i - j] if i >= j else 0.0 for j in range(n)] for i in range(n)])
+    e = np.sin(np.linspace(0.0, 3.0, n))
+    reference = constrained.ConstrainedILC(G, 1.0, 1e-3, lo=-0.5, hi=0.5, **constrained.RELAXED_TOLERANCES)
+    expected = reference.update(np.zeros(n), e)
+
+    ilc = constrained.ConstrainedILC(G, 1.0, 1e-3, lo=-0.5, hi=0.5)
+    real_solve = constrained.ConstrainedILC._solve
+
+    def stalling_tight_solve(self, solver, q, b):
+        if solver is self._solver:
+            return SimpleNamespace(status="InsufficientProgress", iterations=2, solve_time=0.0, obj_val=0.0, x=[])
+        return real_solve(self, solver, q, b)
+
+    monkeypatch.setattr(constrained.ConstrainedILC, "_solve", stalling_tight_solve)
+    got = ilc.update(np.zeros(n), e)
+    assert ilc.last_info.relaxed and ilc.last_info.status == "Solved"
+    assert np.array_equal(got, expected)  # the same QP, the same settings: the same numbers
