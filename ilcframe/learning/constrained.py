@@ -1,4 +1,4 @@
-"""Constrained norm-optimal ILC: the lifted update as a quadratic programme (solved by Clarabel).
+"""Constrained norm-optimal ILC: the lifted update as a quadratic programme (solved by PIQP or Clarabel).
 
 Lifted plant G (n p, n m), rows aligned with the error (``_lifted_io``). Stacking is time-first, each sample with
 its channels: u = (u(0)_1 .. u(0)_m, u(1)_1, ..., u(n-1)_m), the row-major flattening of an (n, m) record, as
@@ -26,10 +26,13 @@ R u_k) (``ilcframe.learning.norm_optimal``).
   dynamics) and the same bound rows on E z; P block diagonal and F banded, so each iteration's KKT
   factorisation is sparse, O(n).
 
-Both are solved by Clarabel (an interior-point method) set up once per instance with q = 0, so that its
-equilibration depends on P and A only; each update writes q and the bound vector and solves from Clarabel's
-own starting point. No solver state carries from one update to the next: an update is a pure function of
-(u_k, e_k), and a fresh instance returns bit-identical results (a resumed campaign rebuilds the same inputs).
+The dense form is solved by Clarabel (an interior-point method), set up once per instance with q = 0, so that its
+equilibration depends on P and A only; each update writes q and the bound vector and solves from Clarabel's own
+starting point. The state-space form is solved by PIQP (:mod:`ilcframe.learning.box_qp`), which takes the input
+bounds as bounds on the variables du = z[u_index] and keeps only the rate bounds as rows: about 2.5 times faster
+at N = 2000, m = 2; should PIQP not solve it, Clarabel does. No solver state carries from one update to the next:
+an update is a pure function of (u_k, e_k), and a fresh instance returns bit-identical results (a resumed campaign
+rebuilds the same inputs).
 A solve that ends neither Solved nor AlmostSolved (Clarabel's statuses; e.g. PrimalInfeasible for bounds that
 jump by more than the rate bound allows) raises LearningInputError.
 Weights as in ``norm_optimal``: scalar, diagonal (n m,) or full symmetric (block diagonal per sample in the
@@ -47,6 +50,7 @@ from scipy import sparse
 
 from ilcframe.learning._lifted_io import as_lifted_matrix, lifted_record, to_record
 from ilcframe.learning._validate import LearningInputError, check_array_finite
+from ilcframe.learning.box_qp import SparseBoxQP
 from ilcframe.learning.structured import CondensedTrial, ShiftedRealisation, Weight, lifted_weight
 
 #: Clarabel settings for every solve (``ConstrainedILC(..., **settings)`` overrides them). Data updates need
@@ -82,6 +86,7 @@ class SolveInfo:
     solve_time: float
     obj_val: float
     relaxed: bool = False  # solved with RELAXED_TOLERANCES after the tight solve stalled
+    solver: str = "clarabel"  # "piqp" (the state-space form's first try) or "clarabel"
 
 
 def _bound(b: object, n: int, m: int, name: str, fill: float) -> np.ndarray:
@@ -223,9 +228,21 @@ class ConstrainedILC:
         self._n_eq = eq.shape[0]
         self._problem = (P, A, cones)
         self._settings = settings
-        self._solver = self._new_solver(settings)
+        _settings(self.form, settings)  # checked now, also where Clarabel is only the fallback
+        self._bounds = (lower, upper)
+        # the state-space form: PIQP first, the input bounds as bounds on the variables z[u_index] (set up with the
+        # bounds of u_k = 0, which fix which sides are finite); Clarabel, set up when first needed, if it fails
+        self._box_qp = None if self.form == "dense" else SparseBoxQP(
+            P, eq, box[n * m:], lower[n * m:], upper[n * m:], *self._variable_bounds(lower[:n * m], upper[:n * m]))
+        self._solver = self._new_solver(settings) if self.form == "dense" else None
         self._relaxed_solver: clarabel.DefaultSolver | None = None  # set up the first time a solve stalls
         self.last_info: SolveInfo | None = None
+
+    def _variable_bounds(self, lo: np.ndarray, hi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(x_l, x_u) over the condensed variables z: the input bounds on z[u_index], free elsewhere."""
+        x_l, x_u = np.full(self._trial.n_z, -np.inf), np.full(self._trial.n_z, np.inf)
+        x_l[self._trial.u_index], x_u[self._trial.u_index] = lo, hi
+        return x_l, x_u
 
     def _new_solver(self, settings: dict[str, object]) -> clarabel.DefaultSolver:
         P, A, cones = self._problem
@@ -249,8 +266,13 @@ class ConstrainedILC:
         """u_{k+1}: u_k (n,) | (n, m), e_k (n,) | (n, p) aligned with the model's rows; returns u_k's shape."""
         u, e, m, u_1d = self._record(u_k, e_k)
         Au = self._box @ u
-        b = np.concatenate([np.zeros(self._n_eq), self._upper - Au[self._fin_hi], Au[self._fin_lo] - self._lower])
         q = self._q(u, e)
+        if self._box_qp is not None:
+            z = self._solve_box(q, Au)
+            if z is not None:
+                return self._result(u, z[self._trial.u_index], m, u_1d)
+            self._solver = self._solver or self._new_solver(self._settings)
+        b = np.concatenate([np.zeros(self._n_eq), self._upper - Au[self._fin_hi], Au[self._fin_lo] - self._lower])
         sol = self._solve(self._solver, q, b)
         status, relaxed = str(sol.status), False
         if status == "InsufficientProgress":  # the same QP again at looser tolerances, from a solver of its own
@@ -266,7 +288,18 @@ class ConstrainedILC:
                 "more than the rate bound allows)"
             )
         z = np.asarray(sol.x, dtype=float)
-        du = z if self.form == "dense" else z[self._trial.u_index]
+        return self._result(u, z if self.form == "dense" else z[self._trial.u_index], m, u_1d)
+
+    def _solve_box(self, q: np.ndarray, Au: np.ndarray) -> np.ndarray | None:
+        """The state-space QP by PIQP, with every bound shifted by u_k (the variables are du): z, or None."""
+        lower, upper = self._bounds
+        nm = self.n * self.m
+        lo, hi = lower - Au, upper - Au
+        sol = self._box_qp.solve(q, lo[nm:], hi[nm:], *self._variable_bounds(lo[:nm], hi[:nm]))
+        self.last_info = SolveInfo(sol.status, sol.iterations, sol.solve_time, float("nan"), solver="piqp")
+        return sol.x
+
+    def _result(self, u: np.ndarray, du: np.ndarray, m: int, u_1d: bool) -> np.ndarray:
         x = u + du
         check_array_finite(x, "constrained ILC solution")
         return to_record(x, m, u_1d)

@@ -13,7 +13,7 @@ zero-phase Q-filter, through :class:`~ilcframe.learning.learners.FeedforwardLear
     (the exact line search of ||e||^2 on the model, monotone there for 0 < step_scale <= 1), or a fixed step
     beta (``fixed_step``), monotone on the model for beta < 2 / s_max(G)^2.
 ``constrained`` (ConstrainedConfig): the norm-optimal update with input and rate bounds, a QP
-    (:mod:`ilcframe.learning.constrained`, Clarabel):
+    (:mod:`ilcframe.learning.constrained`):
     u_{k+1} = argmin ||e_k - G (u - u_k)||^2_{qe I} + ||u - u_k||^2_{s I}
               s.t.  u_min <= u(t) <= u_max,   |u(t+1) - u(t)| <= rate_max dt
     on the plant's state-space realisation when it declares one (a sparse QP, O(N) per interior-point
@@ -143,4 +143,4 @@ INVERSE_MODEL = LawSpec("inverse_model", InverseModelConfig, build_inverse_model
 STEEPEST_DESCENT = LawSpec("steepest_descent", SteepestDescentConfig, build_steepest_descent, needs_model=True,
                            description="steepest-descent (lifted gradient) ILC with a line-search step")
 CONSTRAINED = LawSpec("constrained", ConstrainedConfig, build_constrained, needs_model=True,
-                      description="constrained norm-optimal ILC: input and rate bounds, a QP (Clarabel)")
+                      description="constrained norm-optimal ILC: input and rate bounds, a QP")

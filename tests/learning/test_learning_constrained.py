@@ -268,3 +268,23 @@ def test_a_stalled_solve_is_repeated_at_clarabels_default_tolerances(monkeypatch
     got = ilc.update(np.zeros(n), e)
     assert ilc.last_info.relaxed and ilc.last_info.status == "Solved"
     assert np.array_equal(got, expected)  # the same QP, the same settings: the same numbers
+
+
+def test_the_state_space_form_is_solved_by_piqp_and_falls_back_to_clarabel():
+    # PIQP solves the state-space QP (the input bounds as variable bounds); where it does not, Clarabel gets the
+    # same QP: bounds that jump by more than the rate allows are infeasible for both, and the error says so.
+    A, B, C = MIMO
+    n = 30
+    lo, hi = -0.5 * np.ones((n, 2)), 0.5 * np.ones((n, 2))
+    ilc = ConstrainedILC(None, 1.0, 0.05, lo=lo, hi=hi, rate=0.2, state_space=(A, B, C, None), shift=1, n_samples=n)
+    rng = np.random.default_rng(3)
+    ilc.update(np.zeros((n, 2)), rng.standard_normal((n, 2)))
+    assert ilc.last_info.solver == "piqp" and ilc.last_info.status == "PIQP_SOLVED"
+
+    lo_jump = np.zeros((n, 2))
+    lo_jump[n // 2:] = 1.0
+    infeasible = ConstrainedILC(None, 1.0, 0.05, lo=lo_jump, hi=lo_jump + 0.01, rate=0.1,
+                                state_space=(A, B, C, None), shift=1, n_samples=n)
+    with pytest.raises(LearningInputError, match="Clarabel status 'PrimalInfeasible'"):
+        infeasible.update(np.zeros((n, 2)), rng.standard_normal((n, 2)))
+    assert infeasible.last_info.solver == "clarabel"

@@ -5,9 +5,9 @@
 
 integrated exactly per sample (zero-order hold, scipy's matrix exponential). The learning law is the one
 ``learner.name`` names in ilcframe's learner registry (``pd_type``, ``p_type``, ``norm_optimal``, ``constrained``,
-``inverse_model``, ..., or a law another package offers); the experiment declares its plant model, the lifted closed loop included, so a model-based law
-can be chosen too. Everything it needs from ilcframe is public API: the experiment contract, typed config
-sections, the time grid, the learner registry.
+``inverse_model``, ..., or a law another package offers); the experiment declares its plant model, the lifted
+closed loop included, so a model-based law can be chosen too. Everything it needs from ilcframe is public API: the
+experiment contract, typed config sections, the time grid, the learner registry.
 """
 
 from __future__ import annotations
