@@ -21,7 +21,8 @@ never), and the last learned trial's ratio (a probe trial's error is not the lea
 probes count as trials but not as errors); ``update_ms`` is the median time of ``learner.update``. A law that
 refuses the plant (the SISO-only model-free law on 3 inputs, the hand's inertia law elsewhere) is reported as
 skipped, with its reason. One JSON line per law
-and case; ``--figure PATH`` draws error ratio against trial, a panel per plant and case.
+and case on stdout, the same as a table on stderr at the end (per case: trials to 10 % / 1 % / the final ratio);
+``--figure PATH`` draws error ratio against trial, a panel per plant and case.
 """
 
 from __future__ import annotations
@@ -30,6 +31,7 @@ import argparse
 import dataclasses
 import math
 import statistics
+import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
@@ -165,7 +167,7 @@ def draw(results: dict[tuple[str, str], dict[str, list[float]]], path: str) -> N
 
     keys = sorted(results)
     plants_ = sorted({p for p, _ in keys}, key=PLANTS.index)
-    cases = ["model as given", "model gain +20 %", "input bound"]
+    cases = CASES
     fig = Figure(figsize=(4.2 * len(cases), 3.2 * len(plants_)), layout="constrained")
     axes = fig.subplots(len(plants_), len(cases), squeeze=False)
     for i, plant in enumerate(plants_):
@@ -189,6 +191,28 @@ def draw(results: dict[tuple[str, str], dict[str, list[float]]], path: str) -> N
     fig.savefig(path, dpi=110)
 
 
+CASES = ("model as given", "model gain +20 %", "input bound")
+
+
+def _cell(errors: Sequence[float] | None, skipped: str = "") -> str:
+    """'10 % / 1 % / final' of one law and case (trials, or - for never), 'diverged at k', or why it was skipped."""
+    if errors is None:
+        return skipped
+    if math.isinf(errors[-1]):
+        return f"diverged at {len(errors)}"
+    hit = [_trials_to(errors, f) for f in (0.1, 0.01)]
+    return " / ".join("-" if h is None else str(h) for h in hit) + f" / {_final_ratio(errors):.2g}"
+
+
+def print_table(cells: dict[tuple[str, str], dict[str, str]], out=sys.stderr) -> None:
+    """The comparison as a table (stderr: stdout is JSON lines): per plant and law, per case 10 % / 1 % / final."""
+    rows = [("plant", "law", *CASES)] + [(plant, law, *(by_case.get(c, "") for c in CASES))
+                                         for (plant, law), by_case in cells.items()]
+    widths = [max(len(r[i]) for r in rows) for i in range(len(rows[0]))]
+    for r in rows:
+        print("  ".join(v.ljust(w) for v, w in zip(r, widths, strict=True)).rstrip(), file=out)
+
+
 def main(argv: list[str]) -> None:
     ap = argparse.ArgumentParser(prog="python -m ilcframe.bench learning")
     ap.add_argument("--plants", default=",".join(PLANTS), help=f"comma-separated subset of {list(PLANTS)}")
@@ -199,12 +223,12 @@ def main(argv: list[str]) -> None:
     laws = [n for n in (args.laws.split(",") if args.laws else law_names()) if n]
     offered = plants(args.trials)
     results: dict[tuple[str, str], dict[str, list[float]]] = {}
+    cells: dict[tuple[str, str], dict[str, str]] = {}
     for plant_name in args.plants.split(","):
         plant = offered[plant_name]
         _, _, peak = run_law(plant.make({}, 0.0), plant.trials, None)  # the default law's unbounded feedforward
         bound = BOUND_FRACTION * peak
-        for case, model_error, case_bound in (("model as given", 0.0, None), ("model gain +20 %", MODEL_ERROR, None),
-                                              ("input bound", 0.0, bound)):
+        for case, model_error, case_bound in zip(CASES, (0.0, MODEL_ERROR, 0.0), (None, None, bound), strict=True):
             for law in laws:
                 try:
                     exp = plant.make(_learner_section(law, case_bound, plant.law_settings), model_error)
@@ -212,8 +236,10 @@ def main(argv: list[str]) -> None:
                 except IlcError as e:  # a law this plant cannot take (a SISO-only law on 3 inputs), or that fails
                     emit("learning", algorithm=law, plant=plant_name, model_error=model_error, input_bound=case_bound,
                          skipped=f"{type(e).__name__}: {e}")
+                    cells.setdefault((plant_name, law), {})[case] = f"skipped ({type(e).__name__})"
                     continue
                 results.setdefault((plant_name, case), {})[law] = errors
+                cells.setdefault((plant_name, law), {})[case] = _cell(errors)
                 emit("learning", algorithm=law, plant=plant_name, model_error=model_error,
                      input_bound=None if case_bound is None else round(case_bound, 6),
                      trials_to_10pct=_trials_to(errors, 0.1), trials_to_1pct=_trials_to(errors, 0.01),
@@ -221,6 +247,7 @@ def main(argv: list[str]) -> None:
                      update_ms=round(statistics.median(updates) * 1e3, 3),
                      trials=plant.trials, diverged_at=len(errors) if math.isinf(errors[-1]) else None,
                      needs_model=law_spec(law).needs_model)
+    print_table(cells)
     if args.figure:
         draw(results, args.figure)
         emit("learning_figure", path=args.figure)

@@ -232,8 +232,11 @@ class ConstrainedILC:
         self._bounds = (lower, upper)
         # the state-space form: PIQP first, the input bounds as bounds on the variables z[u_index] (set up with the
         # bounds of u_k = 0, which fix which sides are finite); Clarabel, set up when first needed, if it fails
+        nm = n * m
+        self._rows = nm + np.flatnonzero(np.isfinite(lower[nm:]) | np.isfinite(upper[nm:]))  # rate rows that bound
         self._box_qp = None if self.form == "dense" else SparseBoxQP(
-            P, eq, box[n * m:], lower[n * m:], upper[n * m:], *self._variable_bounds(lower[:n * m], upper[:n * m]))
+            P, eq, box[self._rows], lower[self._rows], upper[self._rows],
+            *self._variable_bounds(lower[:nm], upper[:nm]))
         self._solver = self._new_solver(settings) if self.form == "dense" else None
         self._relaxed_solver: clarabel.DefaultSolver | None = None  # set up the first time a solve stalls
         self.last_info: SolveInfo | None = None
@@ -295,7 +298,7 @@ class ConstrainedILC:
         lower, upper = self._bounds
         nm = self.n * self.m
         lo, hi = lower - Au, upper - Au
-        sol = self._box_qp.solve(q, lo[nm:], hi[nm:], *self._variable_bounds(lo[:nm], hi[:nm]))
+        sol = self._box_qp.solve(q, lo[self._rows], hi[self._rows], *self._variable_bounds(lo[:nm], hi[:nm]))
         self.last_info = SolveInfo(sol.status, sol.iterations, sol.solve_time, float("nan"), solver="piqp")
         return sol.x
 
