@@ -97,8 +97,7 @@ class Plant:
 
 def _experiment(base: list[str], model_error_overrides: Callable[[float], list[str]]):
     def make(learner: dict, model_error: float):
-        over = [*base, *(f"++learner.{k}={v!r}" if not isinstance(v, str) else f"++learner.{k}={v}"
-                         for k, v in learner.items())]
+        over = [*base, *_overrides(learner)]
         if model_error:
             over += model_error_overrides(model_error)
         return build_experiment(compose_config("config", over))
@@ -154,21 +153,38 @@ def _final_ratio(errors: Sequence[float]) -> float | None:
 
 
 def _learner_section(law: str, bound: float | None, settings: Mapping[str, dict]) -> dict:
-    """``learner.name``, the plant's settings for the law, and for a law with bounds of its own the bound."""
-    fields = {f.name for f in dataclasses.fields(law_spec(law).config)}
-    section = {"name": law, **settings.get(law, {})}
-    if bound is not None and {"u_min", "u_max"} <= fields:
+    """The law's registered defaults, every key spelt out (an experiment's own section may hold other values for a
+    key it shares, e.g. the hand's kLP), then the plant's settings for the law, and for a law with bounds of its
+    own the bound."""
+    section = dataclasses.asdict(law_spec(law).config())
+    section.update(settings.get(law, {}))
+    if bound is not None and {"u_min", "u_max"} <= set(section):
         section.update(u_min=-bound, u_max=bound)
     return section
 
 
+def _overrides(section: Mapping, prefix: str = "learner") -> list[str]:
+    """A (nested) learner section as Hydra overrides, ``++learner.q_filter.cutoff_hz=5.0``, null for None."""
+    out = []
+    for key, value in section.items():
+        if isinstance(value, Mapping):
+            out += _overrides(value, f"{prefix}.{key}")
+        else:
+            text = "null" if value is None else value if isinstance(value, str) else repr(value)
+            out.append(f"++{prefix}.{key}={text}")
+    return out
+
+
 def draw(results: dict[tuple[str, str], dict[str, list[float]]], path: str) -> None:
     from matplotlib.figure import Figure
+    from matplotlib.lines import Line2D
 
     keys = sorted(results)
     plants_ = sorted({p for p, _ in keys}, key=PLANTS.index)
+    laws = sorted({law for by_law in results.values() for law in by_law})
+    colour = {law: f"C{i % 10}" for i, law in enumerate(laws)}  # one colour per law in every panel
     cases = CASES
-    fig = Figure(figsize=(4.2 * len(cases), 3.2 * len(plants_)), layout="constrained")
+    fig = Figure(figsize=(4.2 * len(cases), 3.2 * len(plants_) + 0.6), layout="constrained")
     axes = fig.subplots(len(plants_), len(cases), squeeze=False)
     for i, plant in enumerate(plants_):
         for j, case in enumerate(cases):
@@ -177,9 +193,9 @@ def draw(results: dict[tuple[str, str], dict[str, list[float]]], path: str) -> N
                 ratio = np.asarray(errs) / errs[0]
                 learned = np.isfinite(ratio)  # probe trials (nan) are left out, the line joins the learned ones
                 trial = np.arange(1, len(errs) + 1)
-                line, = ax.semilogy(trial[learned], ratio[learned], label=law, lw=1.4)
-                if np.isinf(ratio[-1]):  # a diverged simulation: marked at the last trial before it
-                    ax.plot(trial[learned][-1], ratio[learned][-1], "x", color=line.get_color(), ms=8)
+                ax.semilogy(trial[learned], ratio[learned], color=colour[law], lw=1.4)
+                if np.isinf(ratio[-1]):  # a diverged simulation: an x at the top, at the trial it diverged in
+                    ax.plot(len(errs), 0.97, "x", color=colour[law], ms=9, mew=2, transform=ax.get_xaxis_transform())
             ax.axhline(0.1, color="0.6", ls=":", lw=1)
             ax.axhline(0.01, color="0.6", ls=":", lw=1)
             ax.set_title(f"{plant}: {case}", fontsize=10)
@@ -187,7 +203,9 @@ def draw(results: dict[tuple[str, str], dict[str, list[float]]], path: str) -> N
             if j == 0:
                 ax.set_ylabel("error / trial 1's")
             ax.grid(True, which="major", alpha=0.3)
-    axes[0][-1].legend(fontsize=7, loc="upper right")
+    handles = [Line2D([], [], color=colour[law], lw=1.6, label=law) for law in laws]
+    handles.append(Line2D([], [], color="0.3", ls="", marker="x", mew=2, label="diverged (at that trial)"))
+    fig.legend(handles=handles, loc="outside lower center", ncols=min(len(handles), 5), fontsize=8)
     fig.savefig(path, dpi=110)
 
 
@@ -224,6 +242,9 @@ def main(argv: list[str]) -> None:
     offered = plants(args.trials)
     results: dict[tuple[str, str], dict[str, list[float]]] = {}
     cells: dict[tuple[str, str], dict[str, str]] = {}
+    unknown = [p for p in args.plants.split(",") if p not in offered]
+    if unknown or args.trials < 2:
+        ap.error(f"--plants: unknown {unknown}, choose from {list(PLANTS)}" if unknown else "--trials must be >= 2")
     for plant_name in args.plants.split(","):
         plant = offered[plant_name]
         _, _, peak = run_law(plant.make({}, 0.0), plant.trials, None)  # the default law's unbounded feedforward

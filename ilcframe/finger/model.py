@@ -58,11 +58,6 @@ def lifted_closed_loop(J: float, b: float, kP: float, kD: float, dt: float, n_sa
     return lifted_matrix(A, B, C, D, n_samples - 1, relative_degree_shift=1)
 
 
-def gravity_torque(tau_g: float, theta: np.ndarray) -> np.ndarray:
-    """The believed torque of the link's weight about the joint, -tau_g cos(theta), N m (theta in rad)."""
-    return -tau_g * np.cos(theta)
-
-
 def linearised_steps(J: float, b: float, kP: float, kD: float, dt: float, tau_g: float,
                      theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(A_cl (N-1, 2, 2), Bd (N-1, 2, 1)): the sampled PD loop linearised over each interval of the angles theta (N,)

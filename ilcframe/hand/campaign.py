@@ -26,8 +26,10 @@ schema offers (:data:`LEARNER_LAWS`):
   L = M, kLD = kLP / (p dt) puts the learning filter's zero on the slow closed-loop pole -p of the LQ loop
   (p ~ 20 1/s at alpha = 10): defaults kLP = 400, kLD = 2000 at dt = 0.01 s.
 - ``norm_optimal`` (qe, s, q_filter), ``inverse_model`` (gamma, regularisation, q_filter), ``steepest_descent``
-  (step_scale, fixed_step, q_filter): the lifted laws of :mod:`ilcframe.learning.learners` and
-  :mod:`ilcframe.learning.lifted_laws` on G, with their own defaults. G is dense, ((N-1) m)^2 floats: 288 MB
+  (step_scale, fixed_step, q_filter), ``constrained`` (qe, s, u_min, u_max, rate_max; the dense QP here, about
+  1 s an update for the index over 5 s) and ``norm_optimal_ltv`` (qe, s, refresh_every, q_filter; G along the
+  recorded path): the lifted laws of :mod:`ilcframe.learning.learners`, :mod:`ilcframe.learning.lifted_laws` and
+  :mod:`ilcframe.learning.linearised`, with their own defaults. G is dense, ((N-1) m)^2 floats: 288 MB
   for the index alone at the default 20 s / 10 ms (built in about 1 s; norm_optimal's and inverse_model's
   factorisations then take tens of seconds), beyond :data:`~ilcframe.hand.ilc_model.MAX_LIFTED_BYTES` for all
   five fingers (then name fewer fingers or a longer ``hand.dt``). The initial error (q(0) = 0 != q_d(0)) cannot

@@ -2,8 +2,9 @@
 
     python -m ilcframe.learning check experiment=finger [overrides...] [--json] [--out FIG.png] [--no-lifted]
 
-``check`` (:mod:`ilcframe.learning.check`): the convergence and robustness check of the experiment's learner on
-its declared plant model G, for a learner whose update is linear, u_{k+1} = Q u_k + Q L e_k:
+``check`` (:mod:`ilcframe.learning.check`, printed and drawn by :mod:`ilcframe.learning.check_cli`): the
+convergence and robustness check of the experiment's learner on its declared plant model G, for a learner whose
+update is linear, u_{k+1} = Q u_k + Q L e_k:
 
     c(w) = sigma_max( Q(e^jw) (I - L(e^jw) G(e^jw)) ),  margin = 1 - max_w c(w)     (frequency domain)
     M = Q (I - L G) on the lifted trial: rho(M) < 1 converges, ||M||_2 < 1 converges monotonically
@@ -33,19 +34,19 @@ is not linear, an experiment without a lifted plant model)"""
 
 
 def _parser() -> argparse.ArgumentParser:
-    from ilcframe.learning import check
+    from ilcframe.learning import check_cli
 
     p = argparse.ArgumentParser(prog="python -m ilcframe.learning", description="Tools for an experiment's "
                                 "learning law (ILC).", epilog="Each command has --help.")
     sub = p.add_subparsers(dest="command", title="commands", metavar="COMMAND")
     c = sub.add_parser("check", help=CHECK_HELP, description=CHECK_HELP[0].upper() + CHECK_HELP[1:] + ".",
                        epilog=CHECK_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    check.add_arguments(c)
+    check_cli.add_arguments(c)
     return p
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    from ilcframe.learning import check
+    from ilcframe.learning import check_cli
 
     argv = list(sys.argv[1:] if argv is None else argv)
     p = _parser()
@@ -54,7 +55,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 0
     args = p.parse_args(argv)
     if args.command == "check":
-        return check.report_errors(check.run, args)
+        return check_cli.report_errors(check_cli.run, args)
     p.print_help()
     return 2
 

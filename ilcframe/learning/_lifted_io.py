@@ -42,12 +42,14 @@ def to_record(v: np.ndarray, m: int, was_1d: bool) -> np.ndarray:
     return restore(v.reshape(-1, m), was_1d)
 
 
-def on_window(window_law, u_k: object, e_k: object, shift: int) -> np.ndarray:
+def on_window(window_law, u_k: object, e_k: object, shift: int, tail: str = "continue") -> np.ndarray:
     """Apply a law on G's window to whole trial records: u_k (N, m), e_k (N, p) -> u_{k+1} (N, m).
 
     The lifted model of a relative-degree-``shift`` plant sees u(0 .. N-1-shift) and e(shift .. N-1), so
-    ``window_law(u_k[:n], e_k[shift:])`` (n = N - shift) gives u_{k+1} there; the last ``shift`` inputs, which
-    reach no sample of the trial, keep their value plus the window's last change (the input stays continuous).
+    ``window_law(u_k[:n], e_k[shift:])`` (n = N - shift) gives u_{k+1} there. The last ``shift`` inputs reach no
+    sample of the trial: ``tail="continue"`` keeps their value plus the window's last change (the input stays
+    continuous), ``tail="hold"`` sets them to the window's last value (which keeps them inside any bound the
+    window's inputs obey).
     """
     u, u_1d = as_signal(u_k, "u_k")
     e, _ = as_signal(e_k, "e_k")
@@ -59,5 +61,10 @@ def on_window(window_law, u_k: object, e_k: object, shift: int) -> np.ndarray:
     window = np.asarray(window_law(u[:n], e[shift:]), dtype=float).reshape(n, -1)
     u_next = u.copy()
     u_next[:n] = window
-    u_next[n:] += window[-1] - u[n - 1]
+    if tail == "hold":
+        u_next[n:] = window[-1]
+    elif tail == "continue":
+        u_next[n:] += window[-1] - u[n - 1]
+    else:
+        raise ValueError(f"tail must be 'continue' or 'hold', got {tail!r}")
     return restore(u_next, u_1d)

@@ -14,6 +14,7 @@ bit for bit. A solve is therefore a pure function of (c, h_l, h_u, x_l, x_u).
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass
 
 import numpy as np
@@ -27,7 +28,7 @@ SETTINGS = {"eps_abs": 1e-9, "eps_rel": 1e-10, "eps_duality_gap_abs": 1e-9, "eps
 
 @dataclass(frozen=True)
 class BoxSolve:
-    """One solve: the minimiser (None unless solved), PIQP's status and iterations, the solve time (s)."""
+    """One solve: the minimiser (None unless solved), PIQP's status and iterations, the time of set-up and solve (s)."""
 
     x: np.ndarray | None
     status: str
@@ -55,9 +56,11 @@ class SparseBoxQP:
         solver = piqp.SparseSolver()
         for key, value in SETTINGS.items():
             setattr(solver.settings, key, value)
+        t0 = time.perf_counter()
         solver.setup(P, c, F, np.zeros(F.shape[0]), H, h_l, h_u, x_l, x_u)
         status = solver.solve()
+        seconds = time.perf_counter() - t0
         info = solver.result.info
         solved = status == piqp.PIQP_SOLVED
         x = np.array(solver.result.x, dtype=float) if solved else None
-        return BoxSolve(x, status.name, int(info.iter), float(info.run_time))
+        return BoxSolve(x, status.name, int(info.iter), seconds)

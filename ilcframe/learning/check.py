@@ -1,5 +1,6 @@
-"""``python -m ilcframe.learning check``: the convergence and robustness check of an experiment's learner on its
-declared plant model, found by probing the learner through its own contract.
+"""The convergence and robustness check of an experiment's learner on its declared plant model, found by probing
+the learner through its own contract (:mod:`ilcframe.learning.probe`); ``python -m ilcframe.learning check``
+prints and draws it (:mod:`ilcframe.learning.check_cli`).
 
 The learner (``learner.update(memory, record, k)``, :mod:`ilcframe.experiment`) is taken as a black box whose
 update of the learned entry ``u = memory[plant.memory_key]`` (N, m) from the record's ``e =
@@ -54,55 +55,31 @@ are the 6 largest). ``--no-lifted`` keeps only the frequency-domain check (m + p
 
 from __future__ import annotations
 
-import argparse
-import json
 import math
-import os
-import sys
 import time
 import warnings
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from ilcframe.errors import ConfigError, IlcError
-from ilcframe.experiment import Experiment, Learner, Memory
+from ilcframe.experiment import Experiment, Learner
 from ilcframe.learning.convergence import _block_lower_triangular_size
-from ilcframe.learning.frequency import freqresp_markov, monotone_margin, plot_convergence_curve
+from ilcframe.learning.frequency import freqresp_markov, monotone_margin
+from ilcframe.learning.probe import LearnerOperators, estimate_probe_seconds, probe_learner
 from ilcframe.learning.registry import PlantModel
-from ilcframe.signals import TrialRecord
 
 __all__ = ["CheckResult", "LearnerOperators", "LiftedResult", "check_config", "check_experiment", "check_learner",
-           "format_report", "main", "plot_check", "probe_learner", "result_json"]
+           "probe_learner"]
 
-#: relative defect above which the learner's update is taken as not linear
-LINEARITY_RTOL = 1e-6
-#: scales of the random inputs of the linearity checks (a bound or a dead zone shows at one of them)
-LINEARITY_SCALES = (1e-3, 1.0, 1e3)
 #: above this many rows the lifted spectral radius and 2-norm come from ARPACK instead of dense solvers
 DENSE_MAX = 800
 #: a lifted analysis (or an estimate of its probes) longer than this, s, is reported with a pointer to --no-lifted
 SLOW_S = 5.0
 
 
-@dataclass(frozen=True)
-class LearnerOperators:
-    """The learner's linear update as probed: mid-record taps (always) and lifted matrices (``lifted=True``).
-
-    q_taps (N, m, m), ql_taps (N, m, p): answer at sample t to the impulse at n0, lag t - n0;
-    Q (N m, N m), QL (N m, N p): lifted, time-first (None without the lifted probes)."""
-
-    n0: int
-    q_taps: np.ndarray
-    ql_taps: np.ndarray
-    Q: np.ndarray | None
-    QL: np.ndarray | None
-    linearity_defect: float
-    calls: int
-    seconds: float
 
 
 @dataclass(frozen=True)
@@ -141,152 +118,6 @@ class CheckResult:
 
 
 # ---------------------------------------------------------------------------------------------------- probing
-
-
-class _Prober:
-    """Calls ``learner.update`` on (u, e) with a synthetic record; every other memory entry as ``initial()``."""
-
-    def __init__(self, learner: Learner, plant: PlantModel, law: str):
-        self.learner, self.plant, self.law = learner, plant, law
-        self.N, self.m, self.p = plant.n_samples, plant.n_inputs, plant.outputs
-        self.key = plant.memory_key
-        self.t = np.arange(self.N) * plant.dt
-        self.calls = 0
-        try:
-            memory = learner.initial()
-        except Exception as e:  # a learner's own bug: name it, keep the message
-            raise self._failure("initial()", e) from None
-        if not isinstance(memory, Mapping) or self.key not in memory:
-            raise ConfigError("learner.name", f"learner {law!r} keeps no memory entry {self.key!r} (the plant "
-                              "model's memory_key): the check probes that entry")
-        if np.shape(memory[self.key]) != (self.N, self.m):
-            raise ConfigError("learner.name", f"learner {law!r}'s memory entry {self.key!r} is "
-                              f"{np.shape(memory[self.key])}, the plant model says {(self.N, self.m)}")
-        self.extras = {k: _read_only(v) for k, v in memory.items() if k != self.key}
-
-    def _failure(self, what: str, e: Exception) -> ConfigError:
-        return ConfigError("learner.name", f"learner {self.law!r} failed in {what} on the check's synthetic input "
-                           f"(a record with only {self.plant.error_signal!r}, the memory entry {self.key!r}): "
-                           f"{type(e).__name__}: {e}")
-
-    def __call__(self, u: np.ndarray, e: np.ndarray, k: int = 1, extras: Memory | None = None,
-                 full: bool = False) -> Any:
-        memory = {**(self.extras if extras is None else extras), self.key: _read_only(u.reshape(self.N, self.m))}
-        record = TrialRecord(t=self.t, signals={self.plant.error_signal: e.reshape(self.N, self.p)}, metrics={})
-        self.calls += 1
-        try:
-            out = self.learner.update(memory, record, k)
-            nxt = np.asarray(out[self.key], dtype=float)
-        except IlcError:
-            raise
-        except Exception as exc:
-            raise self._failure("update()", exc) from None
-        if nxt.shape != (self.N, self.m):
-            raise ConfigError("learner.name", f"learner {self.law!r} returned {self.key!r} of shape {nxt.shape}, "
-                              f"not {(self.N, self.m)}")
-        return (nxt, out) if full else nxt
-
-    def impulse(self, j: int, of_error: bool) -> np.ndarray:
-        """The flattened answer (N m,) to the unit impulse at flat index j of e (of_error) or of u."""
-        u, e = np.zeros(self.N * self.m), np.zeros(self.N * self.p)
-        (e if of_error else u)[j] = 1.0
-        return self(u, e).reshape(-1)
-
-
-def _read_only(x: Any) -> Any:
-    arr = np.array(x, copy=True)
-    arr.flags.writeable = False
-    return arr
-
-
-def _refuse(law: str, why: str) -> ConfigError:
-    return ConfigError("learner.name", f"learner {law!r} is not linear in (u_k, e_k): {why}. The check covers laws "
-                       "whose update is one fixed linear map u_{k+1} = Q u_k + Q L e_k, not bounded or constrained "
-                       "updates, line searches, dead zones or laws over several past trials")
-
-
-def _rel(a: np.ndarray, b: np.ndarray, scale: float) -> float:
-    return float(np.linalg.norm(a - b)) / max(scale, 1e-300)
-
-
-def _check_linear(probe: _Prober, Q: np.ndarray | None, QL: np.ndarray | None) -> float:
-    """The largest relative defect of the linearity checks (module docstring); ConfigError above LINEARITY_RTOL."""
-    rng = np.random.default_rng(20240611)
-    N, m, p, law = probe.N, probe.m, probe.p, probe.law
-    worst = 0.0
-
-    def need(defect: float, why: str) -> None:
-        nonlocal worst
-        worst = max(worst, defect)
-        if not defect <= LINEARITY_RTOL:
-            raise _refuse(law, f"{why} (relative defect {defect:.2g})")
-
-    zero = probe(np.zeros(N * m), np.zeros(N * p))
-    for scale in LINEARITY_SCALES:
-        u1, u2 = scale * rng.standard_normal(N * m), scale * rng.standard_normal(N * m)
-        e1, e2 = scale * rng.standard_normal(N * p), scale * rng.standard_normal(N * p)
-        a, b = rng.uniform(0.5, 2.0), -rng.uniform(0.5, 2.0)
-        y1, y2 = probe(u1, e1), probe(u2, e2)
-        n1, n2 = float(np.linalg.norm(y1)), float(np.linalg.norm(y2))
-        if n1 == 0.0 or n2 == 0.0:
-            raise _refuse(law, f"its update returns zero for random inputs of scale {scale:g}")
-        need(_rel(probe(a * u1 + b * u2, a * e1 + b * e2), a * y1 + b * y2, abs(a) * n1 + abs(b) * n2),
-             f"superposition fails at input scale {scale:g}")
-        need(_rel(probe(3.0 * u1, 3.0 * e1), 3.0 * y1, 3.0 * n1), f"homogeneity fails at input scale {scale:g}")
-        need(float(np.linalg.norm(zero)) / n1, f"it answers zero inputs with {float(np.linalg.norm(zero)):.3g} "
-             "(an affine, not linear, update)")
-        if Q is not None and QL is not None:
-            need(_rel(y1.reshape(-1), Q @ u1 + QL @ e1, n1),
-                 f"its answer to random inputs of scale {scale:g} is not the sum of its impulse answers")
-        if scale != 1.0:
-            continue
-        for k in (2, 9):
-            need(_rel(probe(u1, e1, k=k), y1, n1), f"its update changes with the trial index (k = {k} vs k = 1)")
-        _, later = probe(u1, e1, full=True)  # the memory one update later: its other entries as a campaign has them
-        extras = {key: _read_only(v) for key, v in later.items() if key != probe.key}
-        if extras:
-            need(_rel(probe(u2, e2, extras=extras), y2, n2),
-                 "its update reads memory beyond the learned entry that changes over trials "
-                 f"({', '.join(sorted(extras))}): a law over several past trials")
-    return worst
-
-
-def probe_learner(learner: Learner, plant: PlantModel, law: str = "learner", lifted: bool = True) -> LearnerOperators:
-    """The learner's Q and Q L: mid-record taps, and the lifted matrices if ``lifted``; linearity verified."""
-    start = time.perf_counter()
-    probe = _Prober(learner, plant, law)
-    N, m, p = probe.N, probe.m, probe.p
-    if N < 4:
-        raise ConfigError("learner.name", f"the check needs a trial of at least 4 samples, the plant model has {N}")
-    n0 = N // 2
-    Q = QL = None
-    if lifted:
-        Q = np.empty((N * m, N * m))
-        QL = np.empty((N * m, N * p))
-        for j in range(N * m):
-            Q[:, j] = probe.impulse(j, of_error=False)
-        for j in range(N * p):
-            QL[:, j] = probe.impulse(j, of_error=True)
-        q_taps = Q[:, n0 * m:(n0 + 1) * m].reshape(N, m, m)
-        ql_taps = QL[:, n0 * p:(n0 + 1) * p].reshape(N, m, p)
-    else:
-        q_taps = np.stack([probe.impulse(n0 * m + i, of_error=False).reshape(N, m) for i in range(m)], axis=-1)
-        ql_taps = np.stack([probe.impulse(n0 * p + j, of_error=True).reshape(N, m) for j in range(p)], axis=-1)
-    defect = _check_linear(probe, Q, QL)
-    return LearnerOperators(n0, q_taps, ql_taps, Q, QL, defect, probe.calls, time.perf_counter() - start)
-
-
-def estimate_probe_seconds(learner: Learner, plant: PlantModel, law: str = "learner") -> float:
-    """About how long the lifted probes (N (m + p) updates) take, from the time of three updates."""
-    probe = _Prober(learner, plant, law)
-    u, e = np.zeros(probe.N * probe.m), np.zeros(probe.N * probe.p)
-    start = time.perf_counter()
-    for _ in range(3):
-        probe(u, e)
-    return (time.perf_counter() - start) / 3 * probe.N * (probe.m + probe.p)
-
-
-# ---------------------------------------------------------------------------------------------- frequency domain
 
 
 def _n_fft(n_samples: int) -> int:
@@ -534,136 +365,3 @@ def check_config(cfg: Any, lifted: bool = True, announce: Callable[[str], None] 
 
 
 # ------------------------------------------------------------------------------------------------------ reports
-
-
-def format_report(r: CheckResult) -> str:
-    """The check as text: law, N, max c(w) and where, margin, rho and ||M||_2, the verdict."""
-    lines = [
-        f"learning check: experiment {r.experiment}, learner {r.law}",
-        f"  trial: N = {r.n_samples} samples at dt = {r.dt:g} s ({1 / r.dt:g} Hz), m = {r.n_inputs} input(s), "
-        f"p = {r.n_outputs} output(s), relative degree {r.shift}; linear (defect {r.linearity_defect:.1e})",
-        f"  frequency domain  c(w) = sigma_max(Q (I - L G)): max {r.max_c:.4g} at {r.peak_hz:.3g} Hz, "
-        f"margin {r.margin:+.4g} ({'monotone' if r.margin > 0 else 'amplified band'}; {r.curve.size} frequencies "
-        f"to {r.freq_hz[-1]:g} Hz)",
-    ]
-    L = r.lifted
-    if L is None:
-        lines.append("  lifted: skipped (--no-lifted)")
-    else:
-        err = "n/a" if L.error_norm_2 is None else f"{L.error_norm_2:.4g}"
-        frame = "u(0..N-1-s)" if L.frame == "reachable" else "u(0..N-1)"
-        lines += [
-            f"  lifted  M = Q (I - L G) on {frame}, {L.size} x {L.size}: spectral radius {L.spectral_radius:.6g} "
-            f"({'< 1 converges' if L.spectral_radius < 1 else '>= 1 diverges'}; eigenvalues {L.eig_method})",
-            f"          2-norm {L.norm_2:.6g} ({'< 1 monotone' if L.norm_2 < 1 else '>= 1 not monotone'}); "
-            f"||Q||_2 {L.q_norm_2:.4g}; error domain ||G M G^-1||_2 {err}",
-        ]
-    lines.append(f"  verdict: {r.verdict_text}")
-    lines += [f"  note: {n}" for n in r.notes]
-    lines.append("  time: " + ", ".join(f"{k} {v:.2f} s" for k, v in r.timings_s.items()))
-    return "\n".join(lines)
-
-
-def result_json(r: CheckResult, figure: str | None = None) -> dict[str, Any]:
-    """One JSON object of the check's numbers (the curve left out)."""
-    L = r.lifted
-    return {
-        "experiment": r.experiment, "law": r.law, "n_samples": r.n_samples, "n_inputs": r.n_inputs,
-        "n_outputs": r.n_outputs, "dt": r.dt, "shift": r.shift,
-        "max_c": r.max_c, "peak_hz": r.peak_hz, "margin": r.margin, "frequency_points": int(r.curve.size),
-        "lifted": None if L is None else {
-            "frame": L.frame, "size": L.size, "spectral_radius": L.spectral_radius, "norm_2": L.norm_2,
-            "q_norm_2": L.q_norm_2, "error_norm_2": L.error_norm_2, "eig_method": L.eig_method,
-            "tail_coupling": L.tail_coupling},
-        "verdict": r.verdict, "verdict_text": r.verdict_text, "linearity_defect": r.linearity_defect,
-        "notes": list(r.notes), "timings_s": dict(r.timings_s), "figure": figure,
-    }
-
-
-def plot_check(r: CheckResult):
-    """A Figure: c over frequency in Hz with the line at 1 (log scale beyond 10); beside it M's eigenvalues, the unit
-    circle and the circle of radius ||M||_2."""
-    fig = plot_convergence_curve(2 * np.pi * r.freq_hz * r.dt, r.curve, fs_hz=1 / r.dt)
-    ax = fig.axes[0]
-    ax.plot([r.peak_hz], [r.max_c], "o", color="C3", label=f"max {r.max_c:.3g} at {r.peak_hz:.3g} Hz")
-    ax.set_title(f"{r.experiment} / {r.law}: margin {r.margin:+.3g}")
-    if r.max_c > 10:
-        ax.set_yscale("log")
-    ax.legend(fontsize=8)
-    if r.lifted is None:
-        return fig
-    L = r.lifted
-    fig.set_size_inches(11, 4.2)
-    grid = fig.add_gridspec(1, 2, width_ratios=[1.5, 1])
-    ax.set_subplotspec(grid[0])
-    ax2 = fig.add_subplot(grid[1])
-    phi = np.linspace(0, 2 * np.pi, 361)
-    ax2.plot(np.cos(phi), np.sin(phi), "k--", linewidth=1, label="|z| = 1")
-    ax2.plot(L.norm_2 * np.cos(phi), L.norm_2 * np.sin(phi), ":", color="C1", label=f"||M||_2 = {L.norm_2:.4g}")
-    ax2.plot(L.eigenvalues.real, L.eigenvalues.imag, "x", color="C0", markersize=4,
-             label=f"eig(M), rho = {L.spectral_radius:.4g}")
-    rho = max(1.0, L.spectral_radius)
-    view = 1.15 * max(rho, min(L.norm_2, 2 * rho))  # a huge ||M||_2 would hide the eigenvalues: its circle is clipped
-    ax2.set_xlim(-view, view)
-    ax2.set_ylim(-view, view)
-    ax2.set_aspect("equal")
-    ax2.set_xlabel("Re")
-    ax2.set_ylabel("Im")
-    ax2.set_title(f"lifted M ({L.size} x {L.size}): {r.verdict.replace('_', ' ')}", fontsize=10)
-    ax2.legend(fontsize=8, loc="lower left")
-    ax2.grid(True, alpha=0.3)
-    fig.tight_layout()
-    return fig
-
-
-# ---------------------------------------------------------------------------------------------------------- CLI
-
-
-def add_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("overrides", nargs="*", help="config overrides, e.g. experiment=finger learner.kLP=0.5")
-    p.add_argument("--json", action="store_true", help="print one JSON object instead of the report")
-    p.add_argument("--out", type=Path, help="the figure's path (default: ./learning_check_<experiment>_<law>.png)")
-    p.add_argument("--no-lifted", action="store_true",
-                   help="skip the lifted probes and matrix analysis (N (m + p) updates, dense linear algebra): "
-                        "frequency-domain check only")
-
-
-def run(args: argparse.Namespace) -> int:
-    """The ``check`` subcommand: compose, build, check, print, draw. IlcError for bad input."""
-    from ilcframe.config.store import compose_config, register_schemas
-
-    register_schemas()
-    cfg = compose_config("config", list(args.overrides))
-    result = check_config(cfg, lifted=not args.no_lifted, announce=lambda msg: print(msg, file=sys.stderr))
-    out = args.out or Path.cwd() / f"learning_check_{result.experiment}_{result.law}.png"
-    fig = plot_check(result)
-    try:
-        Path(out).parent.mkdir(parents=True, exist_ok=True)
-        fig.savefig(out, dpi=110)
-    except OSError as e:
-        raise ConfigError("--out", f"cannot write the figure to {out}: {e}") from None
-    path = str(Path(out).resolve())
-    if args.json:
-        print(json.dumps(result_json(result, path)))
-    else:
-        print(format_report(result))
-        print(f"  figure: {path}")
-    return 0
-
-
-def main(argv: Sequence[str] | None = None) -> int:
-    """``python -m ilcframe.learning check ARGV``."""
-    from ilcframe.learning.__main__ import main as learning_main
-
-    return learning_main(["check", *(sys.argv[1:] if argv is None else argv)])
-
-
-def report_errors(fn, args: argparse.Namespace) -> int:
-    """``fn(args)``, an IlcError printed as one line on stderr with exit status 2 (ILCFRAME_DEBUG=1: raised)."""
-    try:
-        return fn(args)
-    except IlcError as e:
-        if os.environ.get("ILCFRAME_DEBUG"):
-            raise
-        print(f"error: {e}", file=sys.stderr)
-        return 2

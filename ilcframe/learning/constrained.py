@@ -160,13 +160,15 @@ def _settings(form: str, overrides: dict[str, object]) -> clarabel.DefaultSettin
 
 
 class ConstrainedILC:
-    """The constrained update (module docstring), Clarabel set up once per instance.
+    """The constrained update (module docstring): the dense form by Clarabel, set up once per instance; the
+    state-space form by PIQP, set up afresh every solve, with Clarabel (set up when first needed) as its fallback.
 
     ``G`` (n p, n m) with ``n_inputs`` m; or None with ``state_space=(A, B, C, D)`` read with ``shift`` (error
     row t is y(t + shift)) and ``n_samples`` = n, the rows of the aligned records ``update`` takes (with both,
     the realisation is used and checked against G). Weights and bounds as in the module docstring;
     ``block_length``: samples per condensed block (state-space form); ``settings``: Clarabel settings overriding
-    ``DEFAULT_SETTINGS``. ``last_info``: what the last solve reported (never read by a solve).
+    ``DEFAULT_SETTINGS`` (PIQP's are :data:`ilcframe.learning.box_qp.SETTINGS`). ``last_info``: what the last
+    solve reported (never read by a solve).
     """
 
     def __init__(

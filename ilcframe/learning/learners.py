@@ -146,8 +146,11 @@ def build_norm_optimal(cfg: NormOptimalConfig, plant: PlantModel) -> Feedforward
     if realisation is not None:
         ilc = NormOptimalILC(None, cfg.qe, cfg.s, shift=plant.shift, state_space=realisation,
                              n_samples=plant.n_samples)
-    else:
+    elif plant.lifted is not None:
         ilc = NormOptimalILC(plant.lifted_model(), cfg.qe, cfg.s, shift=plant.shift)
+    else:
+        raise ConfigError("name", "norm_optimal works on the plant's lifted model or its realisation, and this "
+                          "experiment declares only a linearisation", "norm_optimal_ltv")
     return learner_of(ilc.update, cfg.q_filter, plant)
 
 

@@ -33,9 +33,10 @@ from functools import partial
 import numpy as np
 from scipy.sparse.linalg import svds
 
+from ilcframe.errors import ConfigError
 from ilcframe.experiment import check
 from ilcframe.learning._lifted_io import on_window
-from ilcframe.learning._validate import as_signal, restore
+from ilcframe.learning._validate import LearningInputError
 from ilcframe.learning.constrained import ConstrainedILC
 from ilcframe.learning.inverse_model import InverseModelILC
 from ilcframe.learning.learners import FeedforwardLearner, QFilterConfig, check_law_name, learner_of
@@ -95,10 +96,26 @@ def top_singular_value(G: np.ndarray) -> float:
     return float(svds(G, k=1, return_singular_vectors=False, random_state=0)[0])
 
 
-def build_inverse_model(cfg: InverseModelConfig, plant: PlantModel) -> FeedforwardLearner:
+def lifted_of(plant: PlantModel, law: str) -> np.ndarray:
+    """The plant's lifted G, or a ConfigError naming ``name`` when the experiment declares none."""
     G = plant.lifted_model()
+    if G is None:
+        raise ConfigError("name", f"{law} works on the plant's lifted model G, and this experiment declares only "
+                          "a realisation or a linearisation", "norm_optimal, constrained, norm_optimal_ltv")
+    if not np.any(G):
+        raise ConfigError("name", f"the plant's lifted model is zero: its input reaches no output, so {law} has "
+                          "nothing to learn with", "check the experiment's plant model")
+    return G
+
+
+def build_inverse_model(cfg: InverseModelConfig, plant: PlantModel) -> FeedforwardLearner:
+    G = lifted_of(plant, "inverse_model")
     lam = cfg.regularisation * top_singular_value(G) ** 2
-    ilc = InverseModelILC(G, cfg.gamma, lam)  # factorised once, from config
+    try:
+        ilc = InverseModelILC(G, cfg.gamma, lam)  # factorised once, from config
+    except (LearningInputError, np.linalg.LinAlgError) as e:
+        raise ConfigError("regularisation", f"{cfg.regularisation} leaves the lifted inverse unusable: {e}",
+                          "a positive value, e.g. 1e-3 (relative to s_max(G)^2)") from None
     return learner_of(partial(on_window, ilc.update, shift=plant.shift), cfg.q_filter, plant)
 
 
@@ -110,19 +127,9 @@ def _steepest_descent_window(u: np.ndarray, e: np.ndarray, G: np.ndarray, cfg: S
 
 
 def build_steepest_descent(cfg: SteepestDescentConfig, plant: PlantModel) -> FeedforwardLearner:
-    G = plant.lifted_model()
+    G = lifted_of(plant, "steepest_descent")
     law = partial(_steepest_descent_window, G=G, cfg=cfg)
     return learner_of(partial(on_window, law, shift=plant.shift), cfg.q_filter, plant)
-
-
-def _constrained_record(u_k: np.ndarray, e_k: np.ndarray, ilc: ConstrainedILC, shift: int) -> np.ndarray:
-    u, u_1d = as_signal(u_k, "u_k")
-    e, _ = as_signal(e_k, "e_k")
-    n = u.shape[0] - shift
-    u_next = u.copy()
-    u_next[:n] = ilc.update(u[:n], e[shift:])
-    u_next[n:] = u_next[n - 1]
-    return restore(u_next, u_1d)
 
 
 def build_constrained(cfg: ConstrainedConfig, plant: PlantModel) -> FeedforwardLearner:
@@ -133,9 +140,9 @@ def build_constrained(cfg: ConstrainedConfig, plant: PlantModel) -> FeedforwardL
         ilc = ConstrainedILC(None, cfg.qe, cfg.s, state_space=realisation, shift=plant.shift,
                              n_samples=plant.n_samples - plant.shift, **bounds)
     else:
-        ilc = ConstrainedILC(plant.lifted_model(), cfg.qe, cfg.s, n_inputs=plant.n_inputs, **bounds)
+        ilc = ConstrainedILC(lifted_of(plant, "constrained"), cfg.qe, cfg.s, n_inputs=plant.n_inputs, **bounds)
     no_filter = QFilterConfig(cutoff_hz=None)
-    return learner_of(partial(_constrained_record, ilc=ilc, shift=plant.shift), no_filter, plant)
+    return learner_of(partial(on_window, ilc.update, shift=plant.shift, tail="hold"), no_filter, plant)
 
 
 INVERSE_MODEL = LawSpec("inverse_model", InverseModelConfig, build_inverse_model, needs_model=True,

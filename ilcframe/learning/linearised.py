@@ -30,8 +30,10 @@ Law ``norm_optimal_ltv`` (:class:`LinearisedNormOptimalConfig`): the norm-optima
 
 with x_j the trajectory of the last trial the model was refreshed at: every ``refresh_every`` updates (updates
 1, 1 + refresh_every, ...; x_j is then trial k's own trajectory). With refresh_every = 1 this is a damped
-Gauss-Newton (Levenberg-Marquardt) step on ||e(u)||_Qe^2 with damping S: near the solution it converges like
-Newton's method where the LTI law on a fixed model converges only linearly, at a rate set by the model's error.
+Gauss-Newton (Levenberg-Marquardt) step on ||e(u)||_Qe^2 with damping S. It removes the error a fixed model makes
+along the path (the LTI law's rate is set by that model error); with fixed damping it still converges linearly,
+each mode by s / (sigma_i^2 + s) per trial near the solution (Qe = I), approaching Newton's quadratic rate only as
+s -> 0.
 
 The memory holds the trajectory x_j (``norm_optimal_ltv_trajectory``, (N, p): the trajectory is taken to have
 the error's width p, as the finger's measured angle does) and the count of updates made

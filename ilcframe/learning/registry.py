@@ -13,9 +13,11 @@ A law that needs a model (``LawSpec.needs_model``) refuses a plant that declares
 
 Laws are offered like experiments: through the entry-point group ``ilcframe.learners`` of any installed package
 (``name = "module:SPEC"``, a :class:`LawSpec`, or ``name = "module:register"``, a callable returning one), or
-in-process with :func:`register_law`. ilcframe's own (``p_type``, ``pd_type``, ``norm_optimal``, in
-:mod:`ilcframe.learning.learners`) are entry points of its ``pyproject.toml``. Only the asked-for module is
-imported.
+in-process with :func:`register_law`. ilcframe's own (:mod:`ilcframe.learning.learners`,
+:mod:`~ilcframe.learning.lifted_laws`, :mod:`~ilcframe.learning.model_free`, :mod:`~ilcframe.learning.linearised`)
+are entry points of its ``pyproject.toml``. Only the asked-for module is imported. A law that needs a model
+(``LawSpec.needs_model``) is refused for a plant that declares none of ``lifted``, ``state_space`` and
+``linearised``; its builder refuses a plant that lacks the one it uses.
 
 Composition (Hydra) sees one schema for an experiment's ``learner`` section, :func:`learner_section`: ``name``
 and the keys of every law it offers, each with its law's default (laws sharing a key must agree on its default).
@@ -232,21 +234,15 @@ def learner_config(section: DictConfig | Mapping[str, Any] | None, key: str = "l
 def make_learner(cfg: Any, plant: PlantModel, key: str = "learner") -> Learner:
     """The Learner of the typed law config ``cfg`` (from :func:`learner_config`) for ``plant``."""
     spec = law_spec(cfg.name, key)
-    if spec.needs_model and plant.lifted is None:
-        raise ConfigError(f"{key}.name", f"learner {spec.name!r} needs a lifted model of the plant, and this "
-                          "experiment declares none", ", ".join(n for n in law_names() if not _needs_model(n)))
+    if spec.needs_model and plant.lifted is None and plant.state_space is None and plant.linearised is None:
+        raise ConfigError(f"{key}.name", f"learner {spec.name!r} needs a model of the plant (a lifted G, a "
+                          "state-space realisation or a linearisation), and this experiment declares none",
+                          "a law that needs no model, e.g. pd_type or model_free")
     try:
         return spec.build(cfg, plant)
     except ConfigError as e:  # a builder names its own field (q_filter.cutoff_hz): give it the section's key
         sub = e.key if e.key == key or e.key.startswith(key + ".") else f"{key}.{e.key}"
         raise ConfigError(sub, str(e).split(": ", 1)[1]) from None
-
-
-def _needs_model(name: str) -> bool:
-    try:
-        return law_spec(name).needs_model
-    except ConfigError:
-        return True
 
 
 def build_learner(section: DictConfig | Mapping[str, Any] | None, plant: PlantModel, key: str = "learner",

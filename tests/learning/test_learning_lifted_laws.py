@@ -96,3 +96,15 @@ def test_the_constrained_laws_bounds_are_checked_naming_the_key():
         build_learner({"name": "constrained", "u_min": 1.0, "u_max": -1.0}, _plant())
     with pytest.raises(ConfigError, match=r"'learner.q_filter': is not a key of learner 'constrained'"):
         build_learner({"name": "constrained", "q_filter": {"cutoff_hz": 5.0}}, _plant())
+
+
+def test_a_model_based_law_names_what_the_plant_lacks():
+    only_linearised = PlantModel(n_samples=N, n_inputs=1, dt=DT, shift=1, linearised=lambda x: _lifted())
+    with pytest.raises(ConfigError, match=r"'learner.name': steepest_descent works on the plant's lifted model G"):
+        build_learner({"name": "steepest_descent"}, only_linearised)
+    zero = PlantModel(n_samples=N, n_inputs=1, dt=DT, shift=1, lifted=np.zeros((N - 1, N - 1)))
+    with pytest.raises(ConfigError, match=r"'learner.name': the plant's lifted model is zero"):
+        build_learner({"name": "inverse_model"}, zero)
+    singular = PlantModel(n_samples=N, n_inputs=1, dt=DT, shift=1, lifted=np.tril(np.ones((N - 1, N - 1)), -1))
+    with pytest.raises(ConfigError, match=r"'learner.regularisation': 0.0 leaves the lifted inverse unusable"):
+        build_learner({"name": "inverse_model", "regularisation": 0.0}, singular)

@@ -205,10 +205,8 @@ def test_the_believed_gravity_torque_has_the_pymunk_rigs_sign_and_angle():
     # against the numpy finger with J = J_rotor+link + m_p L^2 and tau_g = m g_plane l_c of the rig: gravity moves
     # the angle by up to 0.108 rad (numpy with against without it), and the believed model follows Pymunk to
     # 1.6e-3 rad (1.5 % of that; Pymunk's 1 ms semi-implicit Euler against RK4), where gravity's sign flipped
-    # would be off by 0.22 rad. Tolerance 5 % of gravity's effect. The trial starts at 0 deg: the rig builds its
-    # body with the centre of gravity set before the angle, so for a start angle theta_0 != 0 its pivot sits off
-    # the link's base and its weight acts as -tau_g cos(theta - theta_0) (measured: at theta_0 = 20 deg the held
-    # angle settles at 0.2501 rad, which that law predicts, where -tau_g cos(theta) gives 0.2527).
+    # would be off by 0.22 rad. Tolerance 5 % of gravity's effect. (That the rig turns about its joint axis from
+    # any start angle is tests/finger/test_finger_rig.py.)
     rig_cfg = FingerRigConfig(coulomb_friction=0.0, torque_noise_std=0.0, encoder_counts=2**30)
     m_tot = rig_cfg.link_mass + rig_cfg.payload_mass
     l_c = (rig_cfg.link_mass * rig_cfg.link_length / 2 + rig_cfg.payload_mass * rig_cfg.link_length) / m_tot

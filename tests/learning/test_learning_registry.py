@@ -111,7 +111,7 @@ def test_laws_sharing_a_key_must_agree_on_its_default():
 
 def test_a_model_based_law_refuses_a_plant_that_declares_no_model():
     plant = PlantModel(n_samples=N, n_inputs=1, dt=0.01)
-    with pytest.raises(ConfigError, match=r"'learner.name': learner 'norm_optimal' needs a lifted model") as e:
+    with pytest.raises(ConfigError, match=r"'learner.name': learner 'norm_optimal' needs a model of the plant") as e:
         build_learner({"name": "norm_optimal"}, plant)
     assert "pd_type" in str(e.value)
 
@@ -173,9 +173,15 @@ def test_a_package_offers_a_law_through_the_entry_point_group_imported_only_when
     assert np.allclose(nxt["feedforward"], 0.25)
 
 
-@pytest.mark.parametrize("name", sorted(BUILTIN))
-def test_a_resumed_finger_campaign_is_bit_identical_for_every_law(name, tmp_path):
-    cfg = ["experiment=finger", "campaign.progress=false", f"learner.name={name}"]
+#: every law by name, and the constrained law with bounds that bind on the finger (its feedforward peaks near 0.3 N m)
+RESUME_CASES = {**{name: [f"learner.name={name}"] for name in BUILTIN},
+                "constrained_bounded": ["learner.name=constrained", "learner.u_min=-0.2", "learner.u_max=0.2",
+                                        "learner.rate_max=20.0"]}
+
+
+@pytest.mark.parametrize("case", sorted(RESUME_CASES))
+def test_a_resumed_finger_campaign_is_bit_identical_for_every_law(case, tmp_path):
+    cfg = ["experiment=finger", "campaign.progress=false", *RESUME_CASES[case]]
     straight, resumed = tmp_path / "straight", tmp_path / "resumed"
     assert TrialManager.start(straight, compose_config([*cfg, "campaign.n_trials=4"])).run().n_completed == 4
     assert TrialManager.start(resumed, compose_config([*cfg, "campaign.n_trials=2"])).run().n_completed == 2

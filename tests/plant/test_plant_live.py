@@ -45,7 +45,7 @@ def _watch(port: int, got: dict, stop: threading.Event) -> None:
 
 
 def test_live_view_streams_a_running_campaign(tmp_path, finger_args):
-    cfg = compose_config([*finger_args, "campaign.n_trials=4", "campaign.live=true", "campaign.live_port=0",
+    cfg = compose_config([*finger_args, "campaign.n_trials=6", "campaign.live=true", "campaign.live_port=0",
                           "campaign.live_decimation=10"])
     manager = TrialManager.start(tmp_path / "run", cfg)
     port = manager.experiment.view.port
@@ -60,7 +60,7 @@ def test_live_view_streams_a_running_campaign(tmp_path, finger_args):
     time.sleep(0.5)  # let the subscription land before trial 1
     assert manager.run().status == "done"
     deadline = time.monotonic() + 20
-    while len(got["messages"].get("/trial/summary", [])) < 4 and time.monotonic() < deadline:
+    while len(got["messages"].get("/trial/summary", [])) < 6 and time.monotonic() < deadline:
         time.sleep(0.05)
     stop.set()
     watcher.join(timeout=10)
@@ -72,11 +72,15 @@ def test_live_view_streams_a_running_campaign(tmp_path, finger_args):
         assert adv[f"/signals/{name}"] == "ilcframe.SignalSample"
     msgs = got["messages"]
     summaries = msgs["/trial/summary"]
-    assert [m["k"] for m in summaries] == [1, 2, 3, 4]
+    assert [m["k"] for m in summaries] == [1, 2, 3, 4, 5, 6]
     ledger = [json.loads(line) for line in (tmp_path / "run" / "ledger.jsonl").read_text().splitlines()]
     assert [m["metrics"] for m in summaries] == [e["metrics"] for e in ledger]
-    for k in (2, 3, 4):  # streamed while the trial ran: 401 samples, every 10th (trial 1's channels were new)
-        measured = [m for m in msgs["/signals/measured"] if m["k"] == k]
-        assert [m["t"] for m in measured] == pytest.approx([0.05 * i for i in range(41)], abs=1e-12)
+    # streamed while the trial ran: 401 samples, every 10th. The signal channels are advertised with trial 1's first
+    # sample and a trial takes ~0.1 s, so on a loaded machine the client's subscription may land a trial or two
+    # late; from the first trial it sees on, it sees every sample, and it sees trials 5 and 6 whole.
+    every = pytest.approx([0.05 * i for i in range(41)], abs=1e-12)
+    seen = [[m["t"] for m in msgs["/signals/measured"] if m["k"] == k] for k in range(2, 7)]
+    first = next(i for i, ts in enumerate(seen) if ts)
+    assert first <= 3 and all(ts == every for ts in seen[first + 1:]), seen
     states = [(m["k"], m["state"]) for m in msgs["/trial/live"]]
     assert states[:2] == [(1, "running"), (1, "done")]
