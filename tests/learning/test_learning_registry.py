@@ -143,6 +143,8 @@ def test_every_law_updates_purely_and_learns_on_its_model(name):
         nxt = learner.update(memory, _record(e), k)
         assert all(np.array_equal(memory[key], before[key]) for key in memory)  # the memory given is not touched
         assert np.array_equal(nxt["feedforward"], learner.update(before, _record(e), k)["feedforward"])  # pure
+        fresh = build_learner(section, plant)  # no state on the instance: a new one (a resume) gives the same bits
+        assert all(np.array_equal(v, fresh.update(before, _record(e), k)[key]) for key, v in nxt.items())
         memory = nxt
     assert errs[-1] < errs[0]  # tolerance: only the direction (each law reduces the error on its own model)
 
