@@ -159,3 +159,21 @@ def dynamic_window(n: int, dynamic: slice, constant: slice) -> tuple[np.ndarray,
     const = np.zeros(n, dtype=bool)
     const[constant] = True
     return mode, const
+
+
+def impulse_lifted(A, B, C, D, n, shift):
+    """G (n p, n m) column by column: the simulated response y(shift .. shift+n-1) to a unit impulse in u(j)_c, by
+    a plain loop (x' = A x + B u, y = C x + D u), independent of lifted.py and structured.py."""
+    m, p = B.shape[1], C.shape[0]
+    G = np.zeros((n * p, n * m))
+    for j in range(n):
+        for c in range(m):
+            x, ys = np.zeros(A.shape[0]), []
+            for t in range(n + shift):
+                ut = np.zeros(m)
+                if t == j:
+                    ut[c] = 1.0
+                ys.append(C @ x + (0 if D is None else D @ ut))
+                x = A @ x + B @ ut
+            G[:, j * m + c] = np.array(ys)[shift:].reshape(-1)
+    return G

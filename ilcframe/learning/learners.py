@@ -46,6 +46,12 @@ class QFilterConfig:
         check(1 <= self.order <= 8, "q_filter.order", f"must be 1..8, got {self.order}")
 
 
+def check_norm_weights(qe: float, s: float) -> None:
+    """The weights of the norm-optimal cost, qe ||e||^2 + s ||du||^2: both > 0 (s keeps the update well posed)."""
+    check(qe > 0, "qe", f"must be > 0, got {qe}")
+    check(s > 0, "s", f"must be > 0 (it keeps the update well posed), got {s}")
+
+
 def check_law_name(name: str, law: str) -> None:
     check(name == law, "name", f"a {law} config must be named {law!r}, got {name!r}")
 
@@ -87,8 +93,7 @@ class NormOptimalConfig:
 
     def __post_init__(self) -> None:
         check_law_name(self.name, "norm_optimal")
-        check(self.qe > 0, "qe", f"must be > 0, got {self.qe}")
-        check(self.s > 0, "s", f"must be > 0 (it keeps the update well posed), got {self.s}")
+        check_norm_weights(self.qe, self.s)
 
 
 def make_qfilter(cfg: QFilterConfig, sample_rate_hz: float,

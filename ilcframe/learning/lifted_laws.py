@@ -39,7 +39,7 @@ from ilcframe.learning._lifted_io import on_window
 from ilcframe.learning._validate import LearningInputError
 from ilcframe.learning.constrained import ConstrainedILC
 from ilcframe.learning.inverse_model import InverseModelILC
-from ilcframe.learning.learners import FeedforwardLearner, QFilterConfig, check_law_name, learner_of
+from ilcframe.learning.learners import FeedforwardLearner, QFilterConfig, check_law_name, check_norm_weights, learner_of
 from ilcframe.learning.registry import LawSpec, PlantModel
 from ilcframe.learning.steepest_descent import optimal_step
 
@@ -82,8 +82,7 @@ class ConstrainedConfig:
 
     def __post_init__(self) -> None:
         check_law_name(self.name, "constrained")
-        check(self.qe > 0, "qe", f"must be > 0, got {self.qe}")
-        check(self.s > 0, "s", f"must be > 0 (it keeps the QP strictly convex), got {self.s}")
+        check_norm_weights(self.qe, self.s)
         check(self.u_min is None or self.u_max is None or self.u_min < self.u_max, "u_max",
               f"must be above u_min = {self.u_min}, got {self.u_max}")
         check(self.rate_max is None or self.rate_max > 0, "rate_max", f"must be > 0 (or null), got {self.rate_max}")

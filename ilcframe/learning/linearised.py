@@ -53,7 +53,7 @@ import numpy as np
 from ilcframe.errors import ConfigError
 from ilcframe.experiment import Memory, check
 from ilcframe.learning._validate import LearningInputError, check_array_finite
-from ilcframe.learning.learners import QFilterConfig, check_law_name, make_qfilter
+from ilcframe.learning.learners import QFilterConfig, check_law_name, check_norm_weights, make_qfilter
 from ilcframe.learning.norm_optimal import NormOptimalILC
 from ilcframe.learning.registry import LawSpec, PlantModel
 from ilcframe.signals import TrialRecord
@@ -133,8 +133,7 @@ class LinearisedNormOptimalConfig:
 
     def __post_init__(self) -> None:
         check_law_name(self.name, "norm_optimal_ltv")
-        check(self.qe > 0, "qe", f"must be > 0, got {self.qe}")
-        check(self.s > 0, "s", f"must be > 0 (it keeps the update well posed), got {self.s}")
+        check_norm_weights(self.qe, self.s)
         check(self.refresh_every >= 1, "refresh_every", f"must be >= 1 (updates between linearisations), got "
               f"{self.refresh_every}")
 

@@ -7,6 +7,7 @@ from __future__ import annotations
 import cvxpy as cp
 import numpy as np
 import pytest
+from _support import impulse_lifted
 
 from ilcframe.learning._validate import LearningInputError
 from ilcframe.learning.constrained import ConstrainedILC, constrained_qp_data
@@ -129,25 +130,11 @@ def test_refusals():
 
 # ---- the state-space form, and purity -------------------------------------------------------------------------
 
-def impulse_lifted(A, B, C, n, shift):
-    """G (n p, n m) column by column from simulated impulse responses y(shift .. shift+n-1) of x' = A x + B u,
-    y = C x (a plain loop, independent of lifted.py and structured.py)."""
-    m, p = B.shape[1], C.shape[0]
-    G = np.zeros((n * p, n * m))
-    for j in range(n):
-        for c in range(m):
-            x, ys = np.zeros(A.shape[0]), []
-            for t in range(n + shift):
-                ys.append(C @ x)
-                x = A @ x + (B[:, c] if t == j else 0.0)
-            G[:, j * m + c] = np.array(ys)[shift:].reshape(-1)
-    return G
-
 
 def ss_problem(seed, n=40):
     rng = np.random.default_rng(seed)
     e_k = np.column_stack([3 * np.sin(np.linspace(0, 2 * np.pi, n)), 2 * np.sign(np.sin(np.linspace(0, 6, n)))])
-    return impulse_lifted(*MIMO, n, 1), rng.uniform(0.5, 2.0, 2 * n), rng.uniform(0.05, 0.3, 2 * n), \
+    return impulse_lifted(*MIMO, None, n, 1), rng.uniform(0.5, 2.0, 2 * n), rng.uniform(0.05, 0.3, 2 * n), \
         0.1 * rng.standard_normal((n, 2)), e_k + 0.1 * rng.standard_normal((n, 2))
 
 
@@ -203,11 +190,11 @@ def test_a_fresh_instance_returns_bit_identical_updates(form):
 
     def make():
         if form == "dense":
-            return ConstrainedILC(impulse_lifted(A, B, C, n, 1), 1.0, 0.05, 0.001, n_inputs=2, **kw)
+            return ConstrainedILC(impulse_lifted(A, B, C, None, n, 1), 1.0, 0.05, 0.001, n_inputs=2, **kw)
         return ConstrainedILC(None, 1.0, 0.05, 0.001, state_space=(A, B, C, None), shift=1, n_samples=n, **kw)
 
     rng = np.random.default_rng(14)
-    G_true = impulse_lifted(0.97 * A, 1.05 * B, C, n, 1)
+    G_true = impulse_lifted(0.97 * A, 1.05 * B, C, None, n, 1)
     r = np.column_stack([np.sin(np.linspace(0, 2 * np.pi, n)), np.sign(np.sin(np.linspace(0, 9, n)))])
     a = make()
     u, records = np.zeros((n, 2)), []
@@ -234,9 +221,9 @@ def test_state_space_refusals():
     with pytest.raises(LearningInputError, match="positive definite"):
         ConstrainedILC(None, 1.0, 0.0, state_space=ss, shift=1, n_samples=n)
     with pytest.raises(LearningInputError, match="disagree"):
-        ConstrainedILC(impulse_lifted(MIMO[0], MIMO[1], MIMO[2], n, 0), 1.0, 0.1, state_space=ss, shift=1)
+        ConstrainedILC(impulse_lifted(MIMO[0], MIMO[1], MIMO[2], None, n, 0), 1.0, 0.1, state_space=ss, shift=1)
     with pytest.raises(LearningInputError, match="shift is read only with state_space"):
-        ConstrainedILC(impulse_lifted(*MIMO, n, 1), 1.0, 0.1, n_inputs=2, shift=1)
+        ConstrainedILC(impulse_lifted(*MIMO, None, n, 1), 1.0, 0.1, n_inputs=2, shift=1)
     ilc = ConstrainedILC(None, 1.0, 0.1, state_space=ss, shift=1, n_samples=n, lo=-1.0, hi=1.0)
     with pytest.raises(LearningInputError, match="need G of shape"):
         ilc.update(np.zeros((n + 1, 2)), np.zeros((n + 1, 2)))

@@ -7,7 +7,7 @@ import itertools
 import cvxpy as cp
 import numpy as np
 import pytest
-from _support import simulate_state_space
+from _support import impulse_lifted, simulate_state_space
 
 from ilcframe.learning._validate import LearningInputError
 from ilcframe.learning.convergence import analyze_convergence
@@ -96,24 +96,6 @@ def test_bad_inputs():
 # ---- the state-space form, and purity -------------------------------------------------------------------------
 
 MIMO_D = (*MIMO, np.array([[0.5, 0.0], [0.1, 0.4]]))  # D != 0: relative degree 0, read with shift 0
-
-
-def impulse_lifted(A, B, C, D, n, shift):
-    """G (n p, n m) column by column: the simulated response y(shift .. shift+n-1) to a unit impulse in u(j)_c, by
-    a plain loop (x' = A x + B u, y = C x + D u), independent of lifted.py and structured.py."""
-    m, p = B.shape[1], C.shape[0]
-    G = np.zeros((n * p, n * m))
-    for j in range(n):
-        for c in range(m):
-            x, ys = np.zeros(A.shape[0]), []
-            for t in range(n + shift):
-                ut = np.zeros(m)
-                if t == j:
-                    ut[c] = 1.0
-                ys.append(C @ x + (0 if D is None else D @ ut))
-                x = A @ x + B @ ut
-            G[:, j * m + c] = np.array(ys)[shift:].reshape(-1)
-    return G
 
 
 def closed_form(G, Qe, S, R, u, e):
